@@ -1,0 +1,55 @@
+"""Locate bundled data (models/, scenarios/) in a source checkout and after `pip install .`."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+
+def _package_dir(package: str) -> Path:
+    return Path(str(resources.files(package)))
+
+
+def models_dir() -> Path:
+    """Directory holding the SDFormat model, muscle data, reference path and subjects."""
+    return _package_dir("hapc_drake.models")
+
+
+def scenarios_dir() -> Path:
+    """Directory holding the bundled scenario YAML files."""
+    return _package_dir("hapc_drake.scenarios")
+
+
+def _resolve(name_or_path: str, folder: Path, kind: str) -> Path:
+    """A bundled name (without .yaml) or a path to a YAML file; clear error if neither exists."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml") or candidate.parent != Path("."):
+        if candidate.is_file():
+            return candidate
+        raise FileNotFoundError(f"{kind} file not found: {candidate}")
+    bundled = folder / f"{name_or_path}.yaml"
+    if bundled.is_file():
+        return bundled
+    if candidate.is_file():
+        return candidate
+    names = sorted(p.stem for p in folder.glob("*.yaml"))
+    raise FileNotFoundError(
+        f"no {kind} named '{name_or_path}': give a path to a YAML file or one of {names}"
+    )
+
+
+def resolve_scenario(name_or_path: str) -> Path:
+    """Path of a scenario given as a bundled name (e.g. 'high_low_error') or a file path."""
+    return _resolve(name_or_path, scenarios_dir(), "scenario")
+
+
+def resolve_subject(name_or_path: str, relative_to: Path | None = None) -> Path:
+    """Path of a subject given as a bundled name (e.g. 'pilot') or a file path.
+
+    A relative path is tried next to the scenario file first (relative_to), then the cwd.
+    """
+    if relative_to is not None and not Path(name_or_path).is_absolute():
+        beside = relative_to.parent / name_or_path
+        if beside.is_file():
+            return beside
+    return _resolve(name_or_path, models_dir() / "subjects", "subject")

@@ -1,0 +1,1 @@
+"""Pure functions for the controller and muscle math; no Drake here."""

@@ -1,0 +1,21 @@
+"""Dead-zone (band) on the path error, paper eq. (2)."""
+
+from hapc_drake.laws.jit import jit
+
+
+@jit
+def dead_zone(err: float, r: float) -> float:
+    """Error beyond the band ±r (0 inside, err ∓ r outside): the controller stays silent while
+    the error is within its band."""
+    if err > r:
+        return err - r
+    if err < -r:
+        return err + r
+    return 0.0
+
+
+@jit
+def dead_zone_all(err, r: float, out) -> None:
+    """`dead_zone` of every joint's error into `out` (one band radius for all)."""
+    for j in range(err.shape[0]):
+        out[j] = dead_zone(err[j], r)

@@ -1,0 +1,84 @@
+"""The stimulated muscles as arrays (one entry per channel) and their shared state step:
+excitation → activation dynamics → Riener fatigue. Used by the controller's estimate and by
+the simulated subject's true muscles (with possibly different parameters)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hapc_drake.laws.activation import ActivationModel, activation_step, excitation
+from hapc_drake.laws.fatigue import fitness_step, frequency_factor
+from hapc_drake.laws.jit import jit
+from hapc_drake.scenario import JOINT_NAMES
+from hapc_drake.subject import MuscleParams, channel_side
+
+
+@dataclass(frozen=True)
+class MuscleBank:
+    """Per-channel parameter arrays (µs, s) and mapping to joints (index into JOINT_NAMES)."""
+
+    channels: tuple[str, ...]
+    joint: np.ndarray
+    direction: np.ndarray  # +1 flexor, −1 extensor
+    u_thr: np.ndarray
+    u_sat: np.ndarray
+    cap: np.ndarray
+    t_fat: np.ndarray
+    t_rec: np.ndarray
+    t_rise: np.ndarray
+    t_fall: np.ndarray
+    t_e: np.ndarray
+    mu_min: np.ndarray
+    beta: np.ndarray
+
+    @classmethod
+    def from_params(cls, channels: list[str], params: list[MuscleParams]) -> "MuscleBank":
+        """Arrays from the subject's (or the true model's) entries for `channels`."""
+        def col(name: str) -> np.ndarray:
+            return np.array([getattr(p, name) for p in params], dtype=float)
+
+        joint = [JOINT_NAMES.index(f"{channel_side(c)}_{p.joint}")
+                 for c, p in zip(channels, params, strict=True)]
+        return cls(
+            channels=tuple(channels), joint=np.array(joint, dtype=int),
+            direction=np.array([1.0 if p.direction == "flexor" else -1.0 for p in params]),
+            u_thr=col("u_thr_us"), u_sat=col("u_sat_us"), cap=col("pw_cap_us"),
+            t_fat=col("t_fat_s"), t_rec=col("t_rec_s"), t_rise=col("t_rise_s"),
+            t_fall=col("t_fall_s"), t_e=col("t_e_s"), mu_min=col("mu_min"), beta=col("beta"),
+        )
+
+    @property
+    def size(self) -> int:
+        """Number of channels."""
+        return len(self.channels)
+
+
+@jit
+def muscle_states_step(a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray,
+                       u_thr: np.ndarray, u_sat: np.ndarray, mu_min: np.ndarray,
+                       t_fat: np.ndarray, t_rec: np.ndarray, rho: np.ndarray, dt: float,
+                       coef: np.ndarray, out: np.ndarray) -> None:
+    """out (3, k) ← new [a, ȧ, μ] of every channel after dt with `pulse_width` held."""
+    for m in range(a.shape[0]):
+        e = excitation(pulse_width[m], u_thr[m], u_sat[m])
+        out[2, m] = fitness_step(mu[m], a[m], mu_min[m], t_fat[m], t_rec[m], rho[m], dt)
+        out[0, m], out[1, m] = activation_step(a[m], adot[m], e, coef[m])
+
+
+class MuscleStateModel:
+    """Advances [a, ȧ, μ] of every channel by one period for a held pulse width."""
+
+    def __init__(self, bank: MuscleBank, dt: float, stim_frequency_hz: float):
+        self.bank = bank
+        self.dt = dt
+        self.rho = np.atleast_1d(frequency_factor(stim_frequency_hz, bank.beta))
+        self._coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef
+        self._out = np.zeros((3, bank.size))
+
+    def step(self, a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """New (a, ȧ, μ) after dt with `pulse_width` (µs) held on each channel."""
+        b = self.bank
+        muscle_states_step(a, adot, mu, pulse_width, b.u_thr, b.u_sat, b.mu_min, b.t_fat,
+                           b.t_rec, self.rho, self.dt, self._coef, self._out)
+        return self._out[0].copy(), self._out[1].copy(), self._out[2].copy()

@@ -1,0 +1,108 @@
+"""Assemble station + controller for a scenario, simulate it with progress, and return the
+100 Hz logs (pure data; writing files and figures is elsewhere)."""
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from hapc_drake.controller import make_controller
+from hapc_drake.scenario import LoadedScenario
+from hapc_drake.station import make_station
+
+LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
+                     "r_fesb", "exo.torque", "fes.pulse_width")
+LOGGED_STATION = ("joint.position", "joint.velocity", "exo.torque_measured", "fes.delivered",
+                  "sim.human_torque", "sim.human_state", "sim.true_muscle_state")
+
+
+@dataclass
+class RunLog:
+    """Time (s, per controller tick) and each logged port's samples (ticks × size)."""
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    wall_s: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class Assembled:
+    """The whole diagram with handles to its parts and loggers."""
+
+    diagram: Diagram
+    station: Diagram
+    controller: Diagram
+    loggers: dict[str, object]
+
+
+def assemble(loaded: LoadedScenario) -> Assembled:
+    """Station and controller wired by port name, with 100 Hz loggers on the telemetry."""
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(loaded))
+    controller = builder.AddNamedSystem("controller", make_controller(loaded))
+    builder.Connect(station.GetOutputPort("joint.position"),
+                    controller.GetInputPort("joint.position"))
+    for name in ("exo.torque", "fes.pulse_width"):
+        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
+    period = 1.0 / loaded.scenario.controller.rate_hz
+    loggers = {}
+    for system, names in ((controller, LOGGED_CONTROLLER), (station, LOGGED_STATION)):
+        for name in names:
+            loggers[name] = LogVectorOutput(system.GetOutputPort(name), builder, period)
+    diagram = builder.Build()
+    return Assembled(diagram, station, controller, loggers)
+
+
+def _progress(fraction: float, started: float, stream) -> None:
+    width = 30
+    done = int(width * fraction)
+    elapsed = time.perf_counter() - started
+    stream.write(f"\r  simulating [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}% "
+                 f"{elapsed:5.1f} s")
+    stream.flush()
+
+
+def simulate(loaded: LoadedScenario, duration_s: float | None = None, progress: bool = True,
+             stream=sys.stderr) -> RunLog:
+    """Run the scenario for all its human cycles (or `duration_s`) and return the logs."""
+    t0 = time.perf_counter()
+    parts = assemble(loaded)
+    human = parts.station.GetSubsystemByName("human")
+    schedule = human.schedule
+    end = schedule.duration if duration_s is None else duration_s
+    simulator = Simulator(parts.diagram)
+    context = simulator.get_mutable_context()
+    plant = parts.station.GetSubsystemByName("plant")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q0, v0, _ = human.intention(0.0, 0)
+    from hapc_drake.plant import joint_index_maps  # local: keeps module import light
+
+    q_index, v_index = joint_index_maps(plant)
+    q, v = np.zeros(plant.num_positions()), np.zeros(plant.num_velocities())
+    q[q_index], v[v_index] = q0, v0
+    plant.SetPositions(plant_context, q)
+    plant.SetVelocities(plant_context, v)
+    simulator.Initialize()
+    t1 = time.perf_counter()
+    chunk = max(1.0, end / 100)
+    t = 0.0
+    while t < end - 1e-9:
+        t = min(end, t + chunk)
+        simulator.AdvanceTo(t)
+        if progress:
+            _progress(t / end, t1, stream)
+    if progress:
+        stream.write("\n")
+    t2 = time.perf_counter()
+    signals = {}
+    sample_time = None
+    for name, logger in parts.loggers.items():
+        log = logger.FindLog(context)
+        signals[name] = log.data().T.copy()
+        sample_time = log.sample_times().copy()
+    return RunLog(time=sample_time, signals=signals,
+                  wall_s={"build": t1 - t0, "simulate": t2 - t1, "simulated": end})

@@ -1,0 +1,1 @@
+"""One Drake LeafSystem per agent (controller side and simulated-subject side)."""

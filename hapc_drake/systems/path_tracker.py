@@ -1,0 +1,56 @@
+"""PathTracker: the reference point on the closed hip–knee path, the path error and the gait
+progress of each leg (paper eq. 1; assistance acts orthogonally to the path)."""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from hapc_drake.laws.path_projection import PathProjector, advance_anchor
+from hapc_drake.systems import layout as L
+
+
+class PathTracker(LeafSystem):
+    """Input joint.position (rad); output `tracking` (see layout), computed
+    once per tick from the current joints; state output `tracking.log` holds the value the
+    controllers used at the last tick (for logging without recomputation).
+
+    Each leg remembers the furthest segment it has reached (its anchor); the search covers
+    `window` segments ahead of it and `back` behind, so the reference cannot jump where the
+    curve nearly meets itself, and a leg far off the path cannot drag its reference point
+    backwards along the path (path control imposes no timing, but progress is kept).
+    """
+
+    def __init__(self, path_points: np.ndarray, period_s: float, window: int = 8,
+                 back: int = 2):
+        super().__init__()
+        self._projector = PathProjector(path_points, window, back)
+        self._q = self.DeclareVectorInputPort("joint.position", L.N_JOINTS)
+        initial = np.zeros(L.TRACKING_SIZE)
+        initial[L.SEGMENT] = -1.0  # no anchor yet: search the whole path
+        self._log = self.DeclareDiscreteState(initial)
+        self._out = self.DeclareVectorOutputPort(
+            "tracking", BasicVector(L.TRACKING_SIZE), self._calc_tracking,
+            {self.xd_ticket(), self.all_input_ports_ticket()},
+        )
+        self.DeclareStateOutputPort("tracking.log", self._log)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._remember)
+
+    def _calc_tracking(self, context, output) -> None:
+        q = self._q.Eval(context)
+        anchors = context.get_discrete_state(self._log).get_value()[L.SEGMENT]
+        y = output.get_mutable_value()
+        err, progress, segment = y[L.ERR], y[L.PROGRESS], y[L.SEGMENT]
+        for leg in range(L.N_LEGS):
+            h, k = 2 * leg, 2 * leg + 1
+            p0, p1, s, seg, _, _, _ = self._projector.project_one(q[h], q[k], int(anchors[leg]))
+            y[h], y[k] = p0, p1
+            err[h], err[k] = p0 - q[h], p1 - q[k]
+            progress[leg], segment[leg] = s, seg
+
+    def _remember(self, context, discrete_state) -> None:
+        tracking = self._out.Eval(context).copy()
+        anchors = context.get_discrete_state(self._log).get_value()[L.SEGMENT]
+        segment = tracking[L.SEGMENT]
+        for leg in range(L.N_LEGS):
+            segment[leg] = advance_anchor(int(anchors[leg]), int(segment[leg]),
+                                          self._projector.n)
+        discrete_state.get_mutable_vector(self._log).SetFromVector(tracking)

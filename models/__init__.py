@@ -1,0 +1,1 @@
+"""Bundled model data: SDFormat leg + exoskeleton, muscle geometry, reference path, subjects."""
