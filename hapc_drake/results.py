@@ -1,0 +1,207 @@
+"""Turn a run's 100 Hz logs into the results tables (ticks, cycles) and the paper's metrics,
+and write the results folder. Degrees at this edge; the logs are SI."""
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+
+from hapc_drake.scenario import JOINT_NAMES, LEGS, LoadedScenario
+from hapc_drake.simulate import RunLog
+from hapc_drake.subject import channel_group, channel_side
+from hapc_drake.systems import layout as L
+
+JOINT_KINDS = ("hip", "knee")
+
+
+@dataclass
+class Ticks:
+    """Per-controller-tick signals. Loggers publish after each tick's update, so row k of a
+    logged state is what the agents computed at tick t_k; the first logged row (the state
+    before any tick) is dropped. Joint angles are the ones the controller saw (q_ref − ε)."""
+
+    time: np.ndarray  # s
+    q: np.ndarray  # rad (ticks × 4)
+    q_ref: np.ndarray
+    err: np.ndarray
+    exo_torque: np.ndarray  # N·m commanded
+    pulse_width: np.ndarray  # µs commanded (ticks × k)
+    activation: np.ndarray  # controller estimate
+    fitness: np.ndarray  # controller estimate μ
+    true_fitness: np.ndarray  # simulated subject's μ
+    gamma: np.ndarray  # (ticks × 2 × k) [stance, swing]
+    stiffness: np.ndarray  # (ticks × 8) [stance × 4 joints, swing × 4 joints]
+    rms_exo: np.ndarray  # (ticks × 8) last closed cycle
+    rms_fes: np.ndarray  # (ticks × 8)
+    r_fesb: np.ndarray  # rad
+    phase: np.ndarray  # (ticks × 2) 0 stance, 1 swing
+    cycle: np.ndarray  # (ticks × 2) completed cycles
+    behaviour: np.ndarray  # human behaviour index per tick
+
+
+def align(log: RunLog, k: int) -> Ticks:
+    """The logs as per-tick tables (see Ticks)."""
+    s = {name: values[1:] for name, values in log.signals.items()}
+    tracking, fes_tel, exo_tel, gait = (s["tracking"], s["fes.telemetry"], s["exo.telemetry"],
+                                        s["gait"])
+    return Ticks(
+        time=log.time[1:],
+        q=tracking[:, L.REF] - tracking[:, L.ERR],
+        q_ref=tracking[:, L.REF],
+        err=tracking[:, L.ERR],
+        exo_torque=s["exo.torque"],
+        pulse_width=s["fes.pulse_width"],
+        activation=fes_tel[:, :k],
+        fitness=s["fes.fitness"],
+        true_fitness=s["sim.true_muscle_state"][:, k:2 * k],
+        gamma=fes_tel[:, k:3 * k].reshape(-1, 2, k),
+        stiffness=exo_tel[:, :8],
+        rms_exo=exo_tel[:, 12:20],
+        rms_fes=fes_tel[:, 3 * k + 4:3 * k + 12],
+        r_fesb=s["r_fesb"][:, 0],
+        phase=gait[:, L.PHASE],
+        cycle=gait[:, L.CYCLE],
+        behaviour=s["sim.human_state"][:, 2].astype(int),
+    )
+
+
+def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], np.ndarray | list]:
+    """Header and rows of ticks.csv (angles in degrees, torques N·m, pulse widths µs)."""
+    header = ["time"]
+    columns = [t.time]
+    for j, name in enumerate(JOINT_NAMES):
+        header += [f"q_{name}", f"q_ref_{name}", f"err_{name}", f"exo_torque_{name}"]
+        columns += [np.rad2deg(t.q[:, j]), np.rad2deg(t.q_ref[:, j]), np.rad2deg(t.err[:, j]),
+                    t.exo_torque[:, j]]
+    for m, name in enumerate(channels):
+        header += [f"pw_{name}", f"act_{name}", f"fitness_{name}"]
+        columns += [t.pulse_width[:, m], t.activation[:, m], t.fitness[:, m]]
+    header += ["r_fesb", "phase_right", "phase_left", "cycle_right", "cycle_left"]
+    phases = np.array(L.PHASES)
+    columns += [np.rad2deg(t.r_fesb), phases[t.phase[:, 0].astype(int)],
+                phases[t.phase[:, 1].astype(int)], t.cycle[:, 0].astype(int),
+                t.cycle[:, 1].astype(int)]
+    return header, columns
+
+
+def cycle_rows(t: Ticks, channels: list[str]) -> tuple[list[str], list[list]]:
+    """One row per completed gait cycle per leg: the K and γ used during it and the normalised
+    RMS errors the ILC laws received at its end (so the next row holds what the laws give)."""
+    header = ["leg", "cycle", "t_start", "t_end"]
+    for joint in JOINT_KINDS:
+        for phase in L.PHASES:
+            header += [f"K_{joint}_{phase}", f"rms_exo_{joint}_{phase}",
+                       f"rms_fes_{joint}_{phase}"]
+    groups = {leg: [(m, channel_group(c)) for m, c in enumerate(channels)
+                    if channel_side(c) == leg] for leg in LEGS}
+    group_names = sorted({g for leg in LEGS for _, g in groups[leg]})
+    header += [f"gamma_{g}_{phase}" for g in group_names for phase in L.PHASES]
+    rows = []
+    for leg_index, leg in enumerate(LEGS):
+        ends = np.flatnonzero(np.diff(t.cycle[:, leg_index]) > 0) + 1  # first tick of next
+        start = 0
+        for z, end in enumerate(ends):
+            used, learned = end - 1, end + 1  # K/γ during the cycle; rms after the laws ran
+            if learned >= len(t.time):
+                break
+            row = [leg, z, round(float(t.time[start]), 3), round(float(t.time[end]), 3)]
+            for kind_index in range(2):
+                j = L.JOINTS_OF_LEG[leg_index][kind_index]
+                for phase_index in range(2):
+                    e = phase_index * L.N_JOINTS + j
+                    row += [t.stiffness[used, e], t.rms_exo[learned, e], t.rms_fes[learned, e]]
+            gamma = {g: t.gamma[used, :, m] for m, g in groups[leg]}
+            for g in group_names:
+                row += list(gamma[g]) if g in gamma else ["", ""]
+            rows.append(row)
+            start = end
+    return header, rows
+
+
+def _rms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(x * x, axis=0)) if len(x) else np.full(x.shape[1:], np.nan)
+
+
+def _mean(x: np.ndarray) -> np.ndarray:
+    return x.mean(axis=0) if len(x) else np.full(x.shape[1:], np.nan)
+
+
+def metrics(t: Ticks, channels: list[str], mask: np.ndarray) -> dict:
+    """The paper's metrics over the ticks in `mask`: RMS tracking error (deg) and RMS exo
+    torque (N·m) per joint, RMS stimulation (µs) and mean fatigue 1 − μ per muscle."""
+    err = _rms(np.rad2deg(t.err[mask]))
+    torque = _rms(t.exo_torque[mask])
+    stim = _rms(t.pulse_width[mask])
+    fatigue = 1.0 - _mean(t.fitness[mask])
+    true_fatigue = 1.0 - _mean(t.true_fitness[mask])
+    out = {
+        "duration_s": float(mask.sum() * (t.time[1] - t.time[0])),
+        "rms_tracking_error_deg": dict(zip(JOINT_NAMES, err.round(4).tolist(), strict=True)),
+        "rms_exo_torque_nm": dict(zip(JOINT_NAMES, torque.round(4).tolist(), strict=True)),
+        "rms_stimulation_us": dict(zip(channels, stim.round(3).tolist(), strict=True)),
+        "mean_fatigue": dict(zip(channels, fatigue.round(5).tolist(), strict=True)),
+        "mean_true_fatigue": dict(zip(channels, true_fatigue.round(5).tolist(), strict=True)),
+    }
+    out["overall"] = {
+        "rms_tracking_error_deg": float(_rms(np.rad2deg(t.err[mask]).ravel())),
+        "rms_exo_torque_nm": float(_rms(t.exo_torque[mask].ravel())),
+        "rms_stimulation_us": float(_rms(t.pulse_width[mask].ravel())) if channels else 0.0,
+        "mean_fatigue": float(fatigue.mean()) if channels else 0.0,
+    }
+    return out
+
+
+def summary(t: Ticks, loaded: LoadedScenario, wall_s: dict) -> dict:
+    """summary.json: metrics for the whole run and for each behaviour of the human."""
+    channels = loaded.scenario.channels
+    behaviours = loaded.scenario.human.behaviours
+    result = {
+        "scenario": loaded.scenario.name,
+        "variant": loaded.scenario.controller.variant,
+        "units": {"rms_tracking_error_deg": "deg", "rms_exo_torque_nm": "N·m",
+                  "rms_stimulation_us": "µs", "mean_fatigue": "1 − μ (controller estimate)",
+                  "mean_true_fatigue": "1 − μ (simulated subject)"},
+        "cycles_completed": {leg: int(t.cycle[-1, i]) for i, leg in enumerate(LEGS)},
+        "whole_run": metrics(t, channels, np.ones(len(t.time), dtype=bool)),
+        "behaviours": {b.name: metrics(t, channels, t.behaviour == i)
+                       for i, b in enumerate(behaviours)},
+        "wall_time_s": {k: round(v, 3) for k, v in wall_s.items()},
+    }
+    return result
+
+
+def _write_csv(path: Path, header: list[str], columns_or_rows, by_columns: bool) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        if by_columns:
+            formatted = [np.char.mod("%.6g", c) if np.issubdtype(np.asarray(c).dtype, np.floating)
+                         else np.asarray(c).astype(str) for c in columns_or_rows]
+            writer.writerows(zip(*formatted, strict=True))
+        else:
+            writer.writerows([f"{v:.6g}" if isinstance(v, float) else v for v in row]
+                             for row in columns_or_rows)
+
+
+def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
+    """Write ticks.csv, cycles.csv, summary.json, scenario.yaml (+ subject.yaml); return the
+    summary. `out` must exist and be empty (the CLI guarantees it)."""
+    channels = loaded.scenario.channels
+    ticks = align(log, len(channels))
+    header, columns = tick_table(ticks, channels)
+    _write_csv(out / "ticks.csv", header, columns, by_columns=True)
+    header, rows = cycle_rows(ticks, channels)
+    _write_csv(out / "cycles.csv", header, rows, by_columns=False)
+    result = summary(ticks, loaded, log.wall_s)
+    (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
+    scenario = loaded.scenario
+    resolved = type(scenario)(**{**scenario.__dict__, "subject": "subject.yaml"})
+    (out / "scenario.yaml").write_text(
+        f"# Resolved scenario (from {loaded.scenario_file}); rerun: hapc simulate "
+        f"{out / 'scenario.yaml'}\n" + yaml_dump_typed(resolved))
+    (out / "subject.yaml").write_text(
+        f"# Subject used (from {loaded.subject_file})\n" + yaml_dump_typed(loaded.subject))
+    return result
