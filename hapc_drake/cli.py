@@ -11,6 +11,10 @@ from hapc_drake.data_files import scenarios_dir
 from hapc_drake.typed_yaml import ConfigError
 
 
+class UsageError(ValueError):
+    """A command-line argument outside what is allowed."""
+
+
 def _prepare_out(out: Path | None, name: str, force: bool) -> Path:
     """The results folder: new, or empty; an existing non-empty one is kept aside (--force)
     or refused — never overwritten."""
@@ -23,7 +27,7 @@ def _prepare_out(out: Path | None, name: str, force: bool) -> Path:
             raise FileExistsError(
                 f"--out {out}: folder exists and is not empty; choose another --out, or pass "
                 "--force to move the old folder aside (it is renamed, not deleted)")
-        aside = out.with_name(f"{out.name}.old-{datetime.now():%Y%m%d-%H%M%S}")
+        aside = out.with_name(f"{out.name}.old-{datetime.now():%Y%m%d-%H%M%S-%f}")
         out.rename(aside)
         print(f"moved the existing {out} to {aside}")
     out.mkdir(parents=True, exist_ok=True)
@@ -36,7 +40,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     loaded = load_scenario(args.scenario)  # every check happens before anything runs
     if args.duration is not None and args.duration <= 0:
-        raise ValueError(f"--duration must be > 0 s (got {args.duration})")
+        raise UsageError(f"--duration must be > 0 s (got {args.duration})")
     out = _prepare_out(args.out, loaded.scenario.name, args.force)
     s = loaded.scenario
     print(f"scenario {s.name} ({loaded.scenario_file}), subject {loaded.subject.name}, "
@@ -56,12 +60,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     figures = write_figures(out, align(log, len(s.channels)), loaded)
     print(f"wrote results in {time.perf_counter() - started:.1f} s")
     for name, m in [("whole run", summary["whole_run"]), *summary["behaviours"].items()]:
+        if m is None:
+            print(f"  {name:>12}: not reached in this run")
+            continue
         o = m["overall"]
         print(f"  {name:>12}: RMS error {o['rms_tracking_error_deg']:.2f} deg, RMS exo torque "
               f"{o['rms_exo_torque_nm']:.2f} N·m, RMS stimulation {o['rms_stimulation_us']:.1f} "
               f"µs, mean fatigue {o['mean_fatigue']:.4f}")
     print(f"results: {out.resolve()}")
-    for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml",
+    for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
               *[p.name for p in figures]]:
         print(f"  {f}")
     return 0
@@ -103,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ConfigError, FileNotFoundError, FileExistsError, ValueError) as err:
+    except (ConfigError, FileNotFoundError, FileExistsError, UsageError) as err:
         print(f"hapc: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

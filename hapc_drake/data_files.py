@@ -5,19 +5,25 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+SOURCE_ROOT = Path(__file__).resolve().parent.parent  # the checkout, when run from source
 
-def _package_dir(package: str) -> Path:
-    return Path(str(resources.files(package)))
+
+def _package_dir(package: str, source_folder: str) -> Path:
+    """An installed data package, or the folder of the same name in a source checkout."""
+    try:
+        return Path(str(resources.files(package)))
+    except ModuleNotFoundError:
+        return SOURCE_ROOT / source_folder
 
 
 def models_dir() -> Path:
     """Directory holding the SDFormat model, muscle data, reference path and subjects."""
-    return _package_dir("hapc_drake.models")
+    return _package_dir("hapc_drake.models", "models")
 
 
 def scenarios_dir() -> Path:
     """Directory holding the bundled scenario YAML files."""
-    return _package_dir("hapc_drake.scenarios")
+    return _package_dir("hapc_drake.scenarios", "scenarios")
 
 
 def _resolve(name_or_path: str, folder: Path, kind: str) -> Path:
@@ -52,4 +58,8 @@ def resolve_subject(name_or_path: str, relative_to: Path | None = None) -> Path:
         beside = relative_to.parent / name_or_path
         if beside.is_file():
             return beside
-    return _resolve(name_or_path, models_dir() / "subjects", "subject")
+    try:
+        return _resolve(name_or_path, models_dir() / "subjects", "subject")
+    except FileNotFoundError as err:
+        where = f" (looked beside {relative_to} and in the working folder)" if relative_to else ""
+        raise FileNotFoundError(f"{err}{where}") from err

@@ -31,7 +31,7 @@ def deviation(behaviour: Behaviour, phase: np.ndarray) -> np.ndarray:
     out = np.zeros_like(leg_phase)
     for d in behaviour.deviations:
         kind = 0 if d.joint == "hip" else 1
-        columns = JOINT_KIND == kind
+        columns = kind == JOINT_KIND
         out[:, columns] += np.deg2rad(d.amplitude_deg) * raised_cosine(
             leg_phase[:, columns], d.phase, d.width)
     return out

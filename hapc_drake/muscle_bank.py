@@ -57,12 +57,13 @@ class MuscleBank:
 def muscle_states_step(a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray,
                        u_thr: np.ndarray, u_sat: np.ndarray, mu_min: np.ndarray,
                        t_fat: np.ndarray, t_rec: np.ndarray, rho: np.ndarray, dt: float,
-                       coef: np.ndarray, out: np.ndarray) -> None:
-    """out (3, k) ← new [a, ȧ, μ] of every channel after dt with `pulse_width` held."""
+                       coef: np.ndarray) -> None:
+    """[a, ȧ, μ] of every channel advanced in place by dt with `pulse_width` held (fatigue
+    uses the activation at the start of the step)."""
     for m in range(a.shape[0]):
         e = excitation(pulse_width[m], u_thr[m], u_sat[m])
-        out[2, m] = fitness_step(mu[m], a[m], mu_min[m], t_fat[m], t_rec[m], rho[m], dt)
-        out[0, m], out[1, m] = activation_step(a[m], adot[m], e, coef[m])
+        mu[m] = fitness_step(mu[m], a[m], mu_min[m], t_fat[m], t_rec[m], rho[m], dt)
+        a[m], adot[m] = activation_step(a[m], adot[m], e, coef[m])
 
 
 class MuscleStateModel:
@@ -73,12 +74,10 @@ class MuscleStateModel:
         self.dt = dt
         self.rho = np.atleast_1d(frequency_factor(stim_frequency_hz, bank.beta))
         self._coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef
-        self._out = np.zeros((3, bank.size))
 
     def step(self, a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """New (a, ȧ, μ) after dt with `pulse_width` (µs) held on each channel."""
+             ) -> None:
+        """Advance a, ȧ, μ (arrays, updated in place) by dt with `pulse_width` (µs) held."""
         b = self.bank
         muscle_states_step(a, adot, mu, pulse_width, b.u_thr, b.u_sat, b.mu_min, b.t_fat,
-                           b.t_rec, self.rho, self.dt, self._coef, self._out)
-        return self._out[0].copy(), self._out[1].copy(), self._out[2].copy()
+                           b.t_rec, self.rho, self.dt, self._coef)

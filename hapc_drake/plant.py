@@ -18,7 +18,8 @@ MODEL_FILE = "leg_h3.sdf"
 REFERENCE_MASS_KG = 75.1646  # gait10dof18musc total mass
 REFERENCE_HEIGHT_M = 1.80  # stature of the generic gait2392/gait1018 subject
 PELVIS_HEIGHT_M = 1.0  # the pelvis is held on a body-weight-support frame this high
-SDF_JOINT = {"right_hip": "hip_r", "right_knee": "knee_r", "left_hip": "hip_l", "left_knee": "knee_l"}
+SDF_JOINT = {"right_hip": "hip_r", "right_knee": "knee_r",
+             "left_hip": "hip_l", "left_knee": "knee_l"}
 
 
 def _scale_pose(element: ET.Element, length: float) -> None:

@@ -21,6 +21,8 @@ LEG = "right"  # the paper shows one leg; the other follows the same pattern
 def _per_cycle(t: Ticks, values: np.ndarray, leg: int) -> tuple[np.ndarray, np.ndarray]:
     """Mid-times and RMS of `values` over each completed cycle of `leg`."""
     ends = np.flatnonzero(np.diff(t.cycle[:, leg]) > 0) + 1
+    if len(ends) == 0:  # no cycle completed yet (a short run)
+        return np.zeros(0), np.zeros((0, *values.shape[1:]))
     starts = np.concatenate([[0], ends[:-1]])
     mid = np.array([t.time[(a + b) // 2] for a, b in zip(starts, ends, strict=True)])
     rms = np.array([np.sqrt(np.mean(values[a:b] ** 2, axis=0))
@@ -132,7 +134,7 @@ def figure_path(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
                 ax.plot(q[:, 0], q[:, 1], linewidth=1.2, label=f"{behaviour.name} (a late cycle)")
         ax.set_title(f"{('right', 'left')[leg]} leg")
         ax.set_xlabel("hip flexion (deg)")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("knee flexion (deg)")
     axes[1].legend(fontsize=8, loc="upper left")

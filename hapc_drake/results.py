@@ -122,28 +122,27 @@ def cycle_rows(t: Ticks, channels: list[str]) -> tuple[list[str], list[list]]:
 
 
 def _rms(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.mean(x * x, axis=0)) if len(x) else np.full(x.shape[1:], np.nan)
+    return np.sqrt(np.mean(x * x, axis=0))
 
 
-def _mean(x: np.ndarray) -> np.ndarray:
-    return x.mean(axis=0) if len(x) else np.full(x.shape[1:], np.nan)
+def _values(names, values: np.ndarray, digits: int) -> dict:
+    return dict(zip(names, np.round(values, digits).tolist(), strict=True))
 
 
 def metrics(t: Ticks, channels: list[str], mask: np.ndarray) -> dict:
     """The paper's metrics over the ticks in `mask`: RMS tracking error (deg) and RMS exo
-    torque (N·m) per joint, RMS stimulation (µs) and mean fatigue 1 − μ per muscle."""
-    err = _rms(np.rad2deg(t.err[mask]))
-    torque = _rms(t.exo_torque[mask])
-    stim = _rms(t.pulse_width[mask])
-    fatigue = 1.0 - _mean(t.fitness[mask])
-    true_fatigue = 1.0 - _mean(t.true_fitness[mask])
+    torque (N·m) per joint, RMS stimulation (µs) and mean fatigue 1 − μ per muscle.
+    None when the mask holds no tick (a behaviour the run did not reach)."""
+    if not mask.any():
+        return None
+    fatigue = 1.0 - t.fitness[mask].mean(axis=0)
     out = {
-        "duration_s": float(mask.sum() * (t.time[1] - t.time[0])),
-        "rms_tracking_error_deg": dict(zip(JOINT_NAMES, err.round(4).tolist(), strict=True)),
-        "rms_exo_torque_nm": dict(zip(JOINT_NAMES, torque.round(4).tolist(), strict=True)),
-        "rms_stimulation_us": dict(zip(channels, stim.round(3).tolist(), strict=True)),
-        "mean_fatigue": dict(zip(channels, fatigue.round(5).tolist(), strict=True)),
-        "mean_true_fatigue": dict(zip(channels, true_fatigue.round(5).tolist(), strict=True)),
+        "duration_s": round(float(mask.sum() * (t.time[1] - t.time[0])), 3),
+        "rms_tracking_error_deg": _values(JOINT_NAMES, _rms(np.rad2deg(t.err[mask])), 4),
+        "rms_exo_torque_nm": _values(JOINT_NAMES, _rms(t.exo_torque[mask]), 4),
+        "rms_stimulation_us": _values(channels, _rms(t.pulse_width[mask]), 3),
+        "mean_fatigue": _values(channels, fatigue, 5),
+        "mean_true_fatigue": _values(channels, 1.0 - t.true_fitness[mask].mean(axis=0), 5),
     }
     out["overall"] = {
         "rms_tracking_error_deg": float(_rms(np.rad2deg(t.err[mask]).ravel())),

@@ -78,7 +78,7 @@ class HumanConfig:
 class PlantConfig:
     """Numerical settings of the simulated plant."""
 
-    time_step_s: float = 0.005
+    time_step_s: float = 0.01
     discrete_solver: str = "sap"
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from hapc_drake.controller import make_controller
 from hapc_drake.scenario import LoadedScenario
@@ -16,8 +16,7 @@ from hapc_drake.station import make_station
 
 LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
                      "r_fesb", "exo.torque", "fes.pulse_width")
-LOGGED_STATION = ("joint.position", "joint.velocity", "exo.torque_measured", "fes.delivered",
-                  "sim.human_torque", "sim.human_state", "sim.true_muscle_state")
+LOGGED_STATION = ("sim.human_state", "sim.true_muscle_state")
 
 
 @dataclass
@@ -36,11 +35,12 @@ class Assembled:
     diagram: Diagram
     station: Diagram
     controller: Diagram
-    loggers: dict[str, object]
+    logger: object  # VectorLogSink of all logged ports, multiplexed
+    layout: dict[str, slice]  # each logged port's rows in the logger's vector
 
 
 def assemble(loaded: LoadedScenario) -> Assembled:
-    """Station and controller wired by port name, with 100 Hz loggers on the telemetry."""
+    """Station and controller wired by port name, with a 100 Hz logger on the telemetry."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(loaded))
     controller = builder.AddNamedSystem("controller", make_controller(loaded))
@@ -49,12 +49,20 @@ def assemble(loaded: LoadedScenario) -> Assembled:
     for name in ("exo.torque", "fes.pulse_width"):
         builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
     period = 1.0 / loaded.scenario.controller.rate_hz
-    loggers = {}
-    for system, names in ((controller, LOGGED_CONTROLLER), (station, LOGGED_STATION)):
-        for name in names:
-            loggers[name] = LogVectorOutput(system.GetOutputPort(name), builder, period)
+    ports = [system.GetOutputPort(name) for system, names in
+             ((controller, LOGGED_CONTROLLER), (station, LOGGED_STATION)) for name in names]
+    # One logger on a multiplexer of every logged port: one publish event per tick.
+    mux = builder.AddNamedSystem("telemetry", Multiplexer([p.size() for p in ports]))
+    for i, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    logger = LogVectorOutput(mux.get_output_port(), builder, period)
+    layout = {}
+    start = 0
+    for name, port in zip((*LOGGED_CONTROLLER, *LOGGED_STATION), ports, strict=True):
+        layout[name] = slice(start, start + port.size())
+        start += port.size()
     diagram = builder.Build()
-    return Assembled(diagram, station, controller, loggers)
+    return Assembled(diagram, station, controller, logger, layout)
 
 
 def _progress(fraction: float, started: float, stream) -> None:
@@ -68,7 +76,8 @@ def _progress(fraction: float, started: float, stream) -> None:
 
 def simulate(loaded: LoadedScenario, duration_s: float | None = None, progress: bool = True,
              stream=sys.stderr) -> RunLog:
-    """Run the scenario for all its human cycles (or `duration_s`) and return the logs."""
+    """Run the scenario for all its human cycles (or `duration_s`) and return the logs;
+    wall_s has 'build' (diagram and first tick: startup), 'simulate' and 'simulated' (s)."""
     t0 = time.perf_counter()
     parts = assemble(loaded)
     human = parts.station.GetSubsystemByName("human")
@@ -87,9 +96,11 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None, progress: 
     plant.SetPositions(plant_context, q)
     plant.SetVelocities(plant_context, v)
     simulator.Initialize()
+    # The first tick loads the numba-compiled kernels from their disk cache (startup).
+    simulator.AdvanceTo(min(end, 1.0 / loaded.scenario.controller.rate_hz))
     t1 = time.perf_counter()
     chunk = max(1.0, end / 100)
-    t = 0.0
+    t = simulator.get_context().get_time()
     while t < end - 1e-9:
         t = min(end, t + chunk)
         simulator.AdvanceTo(t)
@@ -98,11 +109,10 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None, progress: 
     if progress:
         stream.write("\n")
     t2 = time.perf_counter()
-    signals = {}
-    sample_time = None
-    for name, logger in parts.loggers.items():
-        log = logger.FindLog(context)
-        signals[name] = log.data().T.copy()
-        sample_time = log.sample_times().copy()
+    log = parts.logger.FindLog(context)
+    data = log.data()
+    signals = {name: data[rows].T.copy() for name, rows in parts.layout.items()}
+    sample_time = log.sample_times().copy()
     return RunLog(time=sample_time, signals=signals,
                   wall_s={"build": t1 - t0, "simulate": t2 - t1, "simulated": end})
+

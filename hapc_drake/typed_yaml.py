@@ -46,6 +46,11 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
         for key, item in raw.items():
             _check_keys(item, args[1], f"{path}.{key}" if path else str(key), file)
         return
+    if schema in (float, int, str, bool):
+        allowed = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}[schema]
+        if isinstance(raw, bool) and schema is not bool or not isinstance(raw, allowed):
+            raise ConfigError(file, path, f"must be a {schema.__name__} (got {raw!r})")
+        return
     cls = _dataclass_of(schema)
     if cls is None:
         return

@@ -36,4 +36,4 @@ human:
       stiffness_scale: 1.0
       feedforward_scale: 1.0
 plant:
-  time_step_s: 0.005
+  time_step_s: 0.01  # one SAP step per controller tick (see README: accuracy vs speed)

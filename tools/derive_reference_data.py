@@ -207,7 +207,7 @@ class MonotoneHip:
         return np.where(inside, blend, self.hip(s))
 
     @classmethod
-    def fit(cls, hip: Fourier) -> "MonotoneHip":
+    def fit(cls, hip: Fourier) -> MonotoneHip:
         """Smallest s_b in early stance for which the replacement is strictly decreasing."""
         s_a = _argext(hip, 0.7, 0.99, -1.0)
         for s_b in np.arange(0.15, 0.45, 0.01):

@@ -41,9 +41,25 @@ def nearest_segment(x: np.ndarray, y: np.ndarray, dx: np.ndarray, dy: np.ndarray
     return best, best_t, best_d
 
 
+@jit
+def project(x: np.ndarray, y: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+            inv_len_sq: np.ndarray, segment_of: np.ndarray, n: int, back: int, window: int,
+            anchor: int, q0: float, q1: float) -> tuple[float, float, float, int, int, float]:
+    """Closest point to (q0, q1) on the padded segment arrays, searching `back` segments
+    behind and `window` ahead of `anchor` (the whole path when anchor < 0 or the window
+    covers it): (point hip, point knee, progress s, segment, padded index, squared distance)."""
+    if anchor < 0 or window + back + 1 >= n:
+        lo, hi = back, back + n
+    else:
+        lo, hi = anchor, anchor + back + window + 1  # padded index of anchor − back is anchor
+    b, t, dist_sq = nearest_segment(x, y, dx, dy, inv_len_sq, lo, hi, q0, q1)
+    seg = segment_of[b]
+    return x[b] + t * dx[b], y[b] + t * dy[b], ((seg + t) / n) % 1.0, seg, b, dist_sq
+
+
 class PathProjector:
     """A closed path prepared for fast projection: per-segment arrays padded by wrapping so
-    a search window is a contiguous slice (no gather), which keeps a 100 Hz tick cheap."""
+    a search window is a contiguous range (no gather), which keeps a 100 Hz tick cheap."""
 
     def __init__(self, points: ArrayLike, window: int = 8, back: int = 7):
         pts = np.asarray(points, dtype=float)
@@ -51,33 +67,42 @@ class PathProjector:
             raise ValueError("a path needs at least 2 points of (hip, knee)")
         self.points, self.n = pts, pts.shape[0]
         self.window, self.back = window, back
-        self.windowed = window + back + 1 < self.n
         delta = np.roll(pts, -1, axis=0) - pts
         len_sq = np.einsum("ij,ij->i", delta, delta)
-        self.zero_length = len_sq <= _TINY
         inv_len_sq = 1.0 / np.maximum(len_sq, _TINY)
         order = np.arange(-back, self.n + window + 1) % self.n  # padded segment numbers
-        self._seg = order
-        self._x, self._y = pts[order, 0], pts[order, 1]
-        self._dx, self._dy = delta[order, 0], delta[order, 1]
-        self._inv = inv_len_sq[order]
+        self._arrays = (pts[order, 0].copy(), pts[order, 1].copy(), delta[order, 0].copy(),
+                        delta[order, 1].copy(), inv_len_sq[order], order)
 
-    def project_one(self, q0: float, q1: float, previous: int) -> tuple[float, ...]:
+    def project_one(self, q0: float, q1: float, anchor: int) -> tuple[float, ...]:
         """(point_hip, point_knee, s, segment, tangent_hip, tangent_knee, distance) for one
-        leg; previous < 0 (or a window wider than the path) searches the whole path."""
-        if previous < 0 or not self.windowed:
-            lo, hi = self.back, self.back + self.n
-        else:
-            lo, hi = previous, previous + self.back + self.window + 1
-        b, tb, dist_sq = nearest_segment(self._x, self._y, self._dx, self._dy, self._inv,
-                                         lo, hi, q0, q1)
-        seg = int(self._seg[b])
-        dxb, dyb = self._dx[b], self._dy[b]
+        leg; anchor < 0 (or a window wider than the path) searches the whole path."""
+        p0, p1, s, seg, b, dist_sq = project(*self._arrays, self.n, self.back, self.window,
+                                             anchor, q0, q1)
+        dxb, dyb = self._arrays[2][b], self._arrays[3][b]
         norm = math.sqrt(dxb * dxb + dyb * dyb)
         tx, ty = (dxb / norm, dyb / norm) if norm > 0.0 else (0.0, 0.0)
-        s = ((seg + tb) / self.n) % 1.0
-        return (self._x[b] + tb * dxb, self._y[b] + tb * dyb, s, seg, tx, ty,
-                math.sqrt(dist_sq))
+        return p0, p1, s, seg, tx, ty, math.sqrt(dist_sq)
+
+    def track(self, q: np.ndarray, anchors: np.ndarray, ref: np.ndarray, err: np.ndarray,
+              progress: np.ndarray, segment: np.ndarray) -> None:
+        """Both legs at once (q = [hip, knee] per leg): reference points, errors ε = q_ref − q,
+        progress s and segments, written into the given arrays."""
+        track_legs(q, anchors, *self._arrays, self.n, self.back, self.window, ref, err,
+                   progress, segment)
+
+
+@jit
+def track_legs(q, anchors, x, y, dx, dy, inv_len_sq, segment_of, n, back, window, ref, err,
+               progress, segment) -> None:
+    """`project` for each leg (joints 2·leg, 2·leg + 1) into the output arrays."""
+    for leg in range(anchors.shape[0]):
+        h, k = 2 * leg, 2 * leg + 1
+        p0, p1, s, seg, _, _ = project(x, y, dx, dy, inv_len_sq, segment_of, n, back, window,
+                                       int(anchors[leg]), q[h], q[k])
+        ref[h], ref[k] = p0, p1
+        err[h], err[k] = p0 - q[h], p1 - q[k]
+        progress[leg], segment[leg] = s, seg
 
 
 def advance_anchor(anchor: int, segment: int, n: int) -> int:

@@ -9,7 +9,6 @@ from hapc_drake.laws.ilc import update_stiffness
 from hapc_drake.systems import layout as L
 from hapc_drake.systems.ilc_memory import ACCUMULATOR_INDEX, accumulate, close_cycles
 
-
 RATE_FILTER_HZ = 15.0  # cut-off of the first-order filter on the sampled Δq̇_e
 
 
@@ -28,7 +27,6 @@ class ExoController(LeafSystem):
         super().__init__()
         self._c_cr = critical_damping_coefficient(np.asarray(joint_inertia, dtype=float))
         self._fes_joints = np.asarray(fes_joints, dtype=float)
-        self._torque_buffer = np.zeros(L.N_JOINTS)
         self._dt = period_s
         tau = 1.0 / (2.0 * np.pi * RATE_FILTER_HZ)
         self._alpha = period_s / (tau + period_s)
@@ -50,8 +48,10 @@ class ExoController(LeafSystem):
         tracking = self._tracking.Eval(context)
         gait = self._gait.Eval(context)
         r_fesb = self._r_fesb.Eval(context)[0]
-        tel = context.get_discrete_state(self._tel).get_value().copy()
-        mem = context.get_discrete_state(self._memory).get_value().copy()
+        # discrete_state starts as a copy of the current state: update it in place.
+        torque = discrete_state.get_mutable_vector(self._torque).get_mutable_value()
+        tel = discrete_state.get_mutable_vector(self._tel).get_mutable_value()
+        mem = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
         K, rms_tel = tel[:8], tel[12:]
         sum_sq, count, seen = mem[:8], mem[8:16], mem[16:18]
         rate_memory = mem[18:].reshape(2, L.N_JOINTS)
@@ -66,13 +66,9 @@ class ExoController(LeafSystem):
             seen[:] = gait[2:4]
 
         band = self._r_db + self._fes_joints * (r_fesb - self._r_db)
-        dq_e, torque = tel[8:12], self._torque_buffer
-        exo_torques(tracking[L.ERR], band, K[ACCUMULATOR_INDEX[pr][pl]], self._c_cr,
+        dq_e = tel[8:12]
+        exo_torques(tracking[L.ERR], band, K[ACCUMULATOR_INDEX[pr, pl]], self._c_cr,
                     self._limit, self._dt, self._alpha, rate_memory, dq_e, torque)
         accumulate(sum_sq, count, dq_e, pr, pl)
         if not self._enabled:
             torque[:] = 0.0
-
-        discrete_state.get_mutable_vector(self._torque).SetFromVector(torque)
-        discrete_state.get_mutable_vector(self._tel).SetFromVector(tel)
-        discrete_state.get_mutable_vector(self._memory).SetFromVector(mem)

@@ -63,13 +63,15 @@ class FesController(LeafSystem):
             g[rows] = update_gain(g[rows], rms[entry][rows], self._phi)
 
     def _update(self, context, discrete_state) -> None:
+        # discrete_state starts as a copy of the current state: update it in place.
         k, b = self._k, self._bank
         tracking = self._tracking.Eval(context)
         gait = self._gait.Eval(context)
-        mu = context.get_discrete_state(self._mu).get_value()
-        tel = context.get_discrete_state(self._tel).get_value().copy()
-        mem = context.get_discrete_state(self._memory).get_value().copy()
-        a, gamma, rms_tel = tel[:k], tel[k:3 * k], tel[3 * k + 4:]
+        pw = discrete_state.get_mutable_vector(self._pw).get_mutable_value()
+        mu = discrete_state.get_mutable_vector(self._mu).get_mutable_value()
+        tel = discrete_state.get_mutable_vector(self._tel).get_mutable_value()
+        mem = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
+        a, gamma, dq_f, rms_tel = tel[:k], tel[k:3 * k], tel[3 * k:3 * k + 4], tel[3 * k + 4:]
         adot, sum_sq, count, seen = mem[:k], mem[k:k + 8], mem[k + 8:k + 16], mem[k + 16:]
         pr, pl = int(gait[0]), int(gait[1])
 
@@ -77,17 +79,10 @@ class FesController(LeafSystem):
         if ended[0] or ended[1]:
             self._learn(gamma, rms_tel, sum_sq, count, ended)
             seen[:] = gait[2:4]
-        dq_f = tel[3 * k:3 * k + 4]
         dead_zone_all(tracking[L.ERR], self._r_db, dq_f)
         accumulate(sum_sq, count, dq_f, pr, pl)
-        pw = np.zeros(k)
+        pw[:] = 0.0
         if self._enabled:
             stimulate(dq_f, b.joint, b.direction, mu, gamma[self._gamma_index[pr][pl]],
                       self._K_f, b.u_thr, b.u_sat, b.cap, pw)
-        a_new, adot_new, mu_new = self._model.step(a, adot, mu, pw)
-
-        tel[:k], mem[:k] = a_new, adot_new
-        discrete_state.get_mutable_vector(self._pw).SetFromVector(pw)
-        discrete_state.get_mutable_vector(self._mu).SetFromVector(mu_new)
-        discrete_state.get_mutable_vector(self._tel).SetFromVector(tel)
-        discrete_state.get_mutable_vector(self._memory).SetFromVector(mem)
+        self._model.step(a, adot, mu, pw)

@@ -20,7 +20,6 @@ class FesMuscles(LeafSystem):
         k = bank.size
         self._k, self._bank, self._tables = k, bank, tables
         self._model = MuscleStateModel(bank, period_s, stim_frequency_hz)
-        self._torque_buffer = np.zeros(L.N_JOINTS)
         self._pw_in = self.DeclareVectorInputPort("fes.pulse_width", k)
         self._q = self.DeclareVectorInputPort("joint.position", L.N_JOINTS)
         self._v = self.DeclareVectorInputPort("joint.velocity", L.N_JOINTS)
@@ -34,16 +33,15 @@ class FesMuscles(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
     def _update(self, context, discrete_state) -> None:
-        k, b = self._k, self._bank
+        # discrete_state starts as a copy of the current state: update it in place.
+        k, b, t = self._k, self._bank, self._tables
         command = self._pw_in.Eval(context)
-        delivered = np.where(command > 0.0, np.minimum(command, b.cap), 0.0)
-        state = context.get_discrete_state(self._true).get_value()
-        adot = context.get_discrete_state(self._adot).get_value()
-        a, adot, mu = self._model.step(state[:k], adot, state[k:], delivered)
-        t = self._tables
+        delivered = discrete_state.get_mutable_vector(self._delivered).get_mutable_value()
+        state = discrete_state.get_mutable_vector(self._true).get_mutable_value()
+        adot = discrete_state.get_mutable_vector(self._adot).get_mutable_value()
+        torque = discrete_state.get_mutable_vector(self._torque).get_mutable_value()
+        np.minimum(command, b.cap, out=delivered)  # the stimulator's safety cap
+        a, mu = state[:k], state[k:]
+        self._model.step(a, adot, mu, delivered)
         muscle_torques(self._q.Eval(context), self._v.Eval(context), a * mu, b.joint, t.start,
-                       t.step, t.capacity, t.velocity_gain, self._torque_buffer)
-        discrete_state.get_mutable_vector(self._delivered).SetFromVector(delivered)
-        discrete_state.get_mutable_vector(self._true).SetFromVector(np.concatenate([a, mu]))
-        discrete_state.get_mutable_vector(self._torque).SetFromVector(self._torque_buffer)
-        discrete_state.get_mutable_vector(self._adot).SetFromVector(adot)
+                       t.step, t.capacity, t.velocity_gain, torque)

@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from hapc_drake.laws.gait_phase import detect_wrap, leg_phase
+from hapc_drake.laws.gait_phase import gait_step
 from hapc_drake.systems import layout as L
 
 
@@ -23,16 +23,7 @@ class GaitFSM(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
     def _update(self, context, discrete_state) -> None:
-        s = self._tracking.Eval(context)[L.PROGRESS]
-        gait = context.get_discrete_state(self._gait).get_value()
-        memory = context.get_discrete_state(self._memory).get_value()
-        new_gait, new_memory = np.empty(4), np.empty(4)
-        for leg in range(L.N_LEGS):
-            s_leg = float(s[leg])
-            s_prev = s_leg if memory[leg] < 0 else float(memory[leg])
-            wrapped, armed = detect_wrap(s_prev, s_leg, memory[2 + leg] > 0.5)
-            new_gait[leg] = leg_phase(s_leg, self._stance)
-            new_gait[2 + leg] = gait[2 + leg] + wrapped
-            new_memory[leg], new_memory[2 + leg] = s_leg, armed
-        discrete_state.get_mutable_vector(self._gait).SetFromVector(new_gait)
-        discrete_state.get_mutable_vector(self._memory).SetFromVector(new_memory)
+        # discrete_state starts as a copy of the current state: update it in place.
+        gait_step(self._tracking.Eval(context)[L.PROGRESS], self._stance,
+                  discrete_state.get_mutable_vector(self._gait).get_mutable_value(),
+                  discrete_state.get_mutable_vector(self._memory).get_mutable_value())

@@ -24,7 +24,6 @@ class Human(LeafSystem):
         self._kp = np.tile(human.kp_nm_per_rad, 2)
         self._kd = np.tile(human.kd_nm_s_per_rad, 2)
         self._strength = np.tile(human.strength_nm, 2)
-        self._buffer = np.zeros(L.N_JOINTS)
         self._q = self.DeclareVectorInputPort("joint.position", L.N_JOINTS)
         self._v = self.DeclareVectorInputPort("joint.velocity", L.N_JOINTS)
         self._torque = self.DeclareDiscreteState(np.zeros(L.N_JOINTS))
@@ -49,19 +48,19 @@ class Human(LeafSystem):
         return q, dq * omega, ff
 
     def _update(self, context, discrete_state) -> None:
-        phase, cycle, _ = context.get_discrete_state(self._state).get_value()
-        cycle = int(cycle)
+        # discrete_state starts as a copy of the current state: update it in place.
+        state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+        torque = discrete_state.get_mutable_vector(self._torque).get_mutable_value()
+        phase, cycle = state[0], int(state[1])
         sched = self._schedule
         b = int(sched.behaviour[cycle])
         behaviour = self._behaviours[b]
         voluntary_torque(self._tables[b].packed, phase, sched.amplitude[cycle],
                          1.0 / sched.period[cycle], behaviour.feedforward_scale,
                          behaviour.stiffness_scale, self._kp, self._kd, self._strength,
-                         self._q.Eval(context), self._v.Eval(context), self._buffer)
+                         self._q.Eval(context), self._v.Eval(context), torque)
         phase += self._dt / sched.period[cycle]
         if phase >= 1.0:
             phase -= 1.0
             cycle = min(cycle + 1, len(sched.period) - 1)
-        discrete_state.get_mutable_vector(self._torque).SetFromVector(self._buffer)
-        discrete_state.get_mutable_vector(self._state).SetFromVector(
-            np.array([phase, cycle, sched.behaviour[cycle]], dtype=float))
+        state[0], state[1], state[2] = phase, cycle, sched.behaviour[cycle]

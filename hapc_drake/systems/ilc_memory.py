@@ -4,20 +4,23 @@ the FES and exoskeleton controllers (the arrays live in their Drake state)."""
 import numpy as np
 
 from hapc_drake.laws.ilc import phase_rms
+from hapc_drake.laws.jit import jit
 from hapc_drake.systems import layout as L
 
-# ACCUMULATOR_INDEX[phase_right][phase_left]: flat index of each joint's (phase, joint) entry.
-ACCUMULATOR_INDEX = [[L.joint_phase_index(np.array([pr, pl])) for pl in (0, 1)]
-                     for pr in (0, 1)]
-LEG_MASK = [np.tile(L.LEG_OF_JOINT == leg, 2) for leg in range(L.N_LEGS)]
+# ACCUMULATOR_INDEX[phase_right, phase_left]: flat index of each joint's (phase, joint) entry.
+ACCUMULATOR_INDEX = np.array([[L.joint_phase_index(np.array([pr, pl])) for pl in (0, 1)]
+                              for pr in (0, 1)])
+LEG_MASK = [np.tile(leg == L.LEG_OF_JOINT, 2) for leg in range(L.N_LEGS)]
 
 
+@jit
 def accumulate(sum_sq: np.ndarray, count: np.ndarray, values: np.ndarray,
-               phase_right: int, phase_left: int) -> None:
+               phase_right: int, phase_left: int, index: np.ndarray = ACCUMULATOR_INDEX) -> None:
     """Add this tick's per-joint values to the sums of the phase each joint's leg is in."""
-    index = ACCUMULATOR_INDEX[phase_right][phase_left]
-    sum_sq[index] += values * values
-    count[index] += 1.0
+    for j in range(values.shape[0]):
+        e = index[phase_right, phase_left, j]
+        sum_sq[e] += values[j] * values[j]
+        count[e] += 1.0
 
 
 def close_cycles(sum_sq: np.ndarray, count: np.ndarray, ended: list[bool],

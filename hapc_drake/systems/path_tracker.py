@@ -35,22 +35,15 @@ class PathTracker(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._remember)
 
     def _calc_tracking(self, context, output) -> None:
-        q = self._q.Eval(context)
         anchors = context.get_discrete_state(self._log).get_value()[L.SEGMENT]
         y = output.get_mutable_value()
-        err, progress, segment = y[L.ERR], y[L.PROGRESS], y[L.SEGMENT]
-        for leg in range(L.N_LEGS):
-            h, k = 2 * leg, 2 * leg + 1
-            p0, p1, s, seg, _, _, _ = self._projector.project_one(q[h], q[k], int(anchors[leg]))
-            y[h], y[k] = p0, p1
-            err[h], err[k] = p0 - q[h], p1 - q[k]
-            progress[leg], segment[leg] = s, seg
+        self._projector.track(self._q.Eval(context), anchors, y[L.REF], y[L.ERR],
+                              y[L.PROGRESS], y[L.SEGMENT])
 
     def _remember(self, context, discrete_state) -> None:
-        tracking = self._out.Eval(context).copy()
-        anchors = context.get_discrete_state(self._log).get_value()[L.SEGMENT]
-        segment = tracking[L.SEGMENT]
+        log = discrete_state.get_mutable_vector(self._log).get_mutable_value()
+        anchors = log[L.SEGMENT].copy()
+        log[:] = self._out.Eval(context)
+        segment = log[L.SEGMENT]
         for leg in range(L.N_LEGS):
-            segment[leg] = advance_anchor(int(anchors[leg]), int(segment[leg]),
-                                          self._projector.n)
-        discrete_state.get_mutable_vector(self._log).SetFromVector(tracking)
+            segment[leg] = advance_anchor(int(anchors[leg]), int(segment[leg]), self._projector.n)

@@ -1,0 +1,92 @@
+"""A short high/low-error scenario end to end: simulate, write the results folder, and check
+the ILC laws hold cycle to cycle in cycles.csv and the behaviour switch shows in the metrics."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from hapc_drake.data_files import scenarios_dir
+from hapc_drake.plots import write_figures
+from hapc_drake.results import align, write_results
+from hapc_drake.scenario import load_scenario
+from hapc_drake.simulate import simulate
+
+PHI, K0 = 0.95, 340.0
+CYCLES = 6  # per behaviour
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("short")
+    text = (scenarios_dir() / "high_low_error.yaml").read_text().replace(
+        "cycles: 32", f"cycles: {CYCLES}")
+    scenario_file = folder / "short.yaml"
+    scenario_file.write_text(text.replace("subject: pilot", "subject: pilot"))
+    loaded = load_scenario(str(scenario_file))
+    log = simulate(loaded, progress=False)
+    out = folder / "results"
+    out.mkdir()
+    summary = write_results(out, loaded, log)
+    figures = write_figures(out, align(log, len(loaded.scenario.channels)), loaded)
+    return loaded, log, out, summary, figures
+
+
+def read_csv(path):
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_files_and_tick_rate(run):
+    loaded, log, out, summary, figures = run
+    ticks = read_csv(out / "ticks.csv")
+    duration = log.wall_s["simulated"]
+    assert len(ticks) == pytest.approx(duration * 100, abs=2)  # one row per 100 Hz tick
+    dt = np.diff([float(r["time"]) for r in ticks])
+    np.testing.assert_allclose(dt, 0.01, atol=1e-9)
+    row = ticks[-1]
+    # ε = q_ref − q, in degrees
+    assert float(row["err_left_knee"]) == pytest.approx(
+        float(row["q_ref_left_knee"]) - float(row["q_left_knee"]), abs=1e-4)
+    assert row["phase_right"] in ("stance", "swing")
+    assert json.loads((out / "summary.json").read_text()) == summary
+    for f in figures:
+        assert f.stat().st_size > 10_000  # a real picture, not an empty canvas
+
+
+def test_ilc_laws_hold_cycle_to_cycle(run):
+    loaded, _, out, _, _ = run
+    rows = read_csv(out / "cycles.csv")
+    groups = {c.rsplit("_", 1)[0] for c in loaded.scenario.channels}
+    checked = 0
+    for leg in ("right", "left"):
+        mine = [r for r in rows if r["leg"] == leg]
+        assert len(mine) >= 2 * CYCLES - 2
+        for now, after in zip(mine[1:-1], mine[2:], strict=True):  # cycle 0 may be partial
+            for joint in ("hip", "knee"):
+                for phase in ("stance", "swing"):
+                    K = float(now[f"K_{joint}_{phase}"])
+                    rms = float(now[f"rms_exo_{joint}_{phase}"])
+                    assert float(after[f"K_{joint}_{phase}"]) == pytest.approx(
+                        PHI * K + (1 - PHI) * K0 * rms, rel=1e-5)
+            for group in groups:
+                joint = "hip" if group.startswith("hip") else "knee"
+                for phase in ("stance", "swing"):
+                    gamma = float(now[f"gamma_{group}_{phase}"])
+                    rms = float(now[f"rms_fes_{joint}_{phase}"])
+                    expected = min(1.0, max(0.0, PHI * gamma + (1 - PHI) * rms))
+                    assert float(after[f"gamma_{group}_{phase}"]) == pytest.approx(
+                        expected, rel=1e-5, abs=1e-9)
+            checked += 1
+    assert checked >= 2 * (2 * CYCLES - 3)
+
+
+def test_behaviour_switch_shows_in_the_metrics(run):
+    _, _, _, summary, _ = run
+    high, low = summary["behaviours"]["high_error"], summary["behaviours"]["low_error"]
+    error = {b: m["overall"]["rms_tracking_error_deg"] for b, m in (("high", high), ("low", low))}
+    assert error["low"] < 0.7 * error["high"]
+    assert low["overall"]["rms_exo_torque_nm"] < 0.5 * high["overall"]["rms_exo_torque_nm"]
+    assert low["overall"]["rms_stimulation_us"] < high["overall"]["rms_stimulation_us"]
+    assert summary["cycles_completed"]["right"] >= 2 * CYCLES - 1

@@ -1,0 +1,218 @@
+"""Each agent (LeafSystem) alone, its inputs fixed, one tick at a time, against hand values."""
+# ruff: noqa: N806 - K, K_f follow the paper
+
+import numpy as np
+import pytest
+from conftest import tick
+
+from hapc_drake.controller import controller_bank
+from hapc_drake.laws.fes_law import fes_gain
+from hapc_drake.reference_path import default_path
+from hapc_drake.systems import layout as L
+from hapc_drake.systems.band_adapter import BandAdapter
+from hapc_drake.systems.exo_controller import ExoController
+from hapc_drake.systems.fes_controller import FesController
+from hapc_drake.systems.gait_fsm import GaitFSM
+from hapc_drake.systems.path_tracker import PathTracker
+
+DT = 0.01
+R_DB, R0 = np.deg2rad(2.0), np.deg2rad(6.0)
+
+
+def tracking_vector(err=(0, 0, 0, 0), s=(0.1, 0.6)) -> np.ndarray:
+    y = np.zeros(L.TRACKING_SIZE)
+    y[L.ERR] = err
+    y[L.PROGRESS] = s
+    return y
+
+
+def test_path_tracker_projects_onto_segment_interior_and_keeps_progress():
+    points = default_path().points
+    tracker = PathTracker(points, DT, window=20, back=2)
+    context = tracker.CreateDefaultContext()
+    # a point 1° off the middle of segment 30 (right leg) and on vertex 70 (left leg)
+    mid = 0.5 * (points[30] + points[31])
+    normal = np.array([-(points[31] - points[30])[1], (points[31] - points[30])[0]])
+    normal /= np.linalg.norm(normal)
+    q = np.concatenate([mid + np.deg2rad(1.0) * normal, points[70]])
+    tracker.get_input_port(0).FixValue(context, q)
+    y = tracker.get_output_port(0).Eval(context)
+    np.testing.assert_allclose(y[L.REF][:2], mid, atol=1e-12)
+    np.testing.assert_allclose(y[L.ERR][:2], -np.deg2rad(1.0) * normal, atol=1e-12)
+    assert y[L.PROGRESS][0] == pytest.approx(30.5 / 100)
+    assert y[L.PROGRESS][1] == pytest.approx(0.70)
+    tick(tracker, context)
+    np.testing.assert_array_equal(tracker.GetOutputPort("tracking.log").Eval(context)[:10],
+                                  y[:10])
+    # moving the leg back 10 segments: the reference stays within `back` of the anchor
+    q[:2] = points[20]
+    tracker.get_input_port(0).FixValue(context, q)
+    y = tracker.get_output_port(0).Eval(context)
+    assert y[L.PROGRESS][0] >= 0.28 - 1e-12
+
+
+def test_gait_fsm_phase_and_cycle_with_hysteresis():
+    fsm = GaitFSM(0.6, DT)
+    context = fsm.CreateDefaultContext()
+    gait = fsm.get_output_port(0)
+
+    def step(s_right, s_left=0.5):
+        fsm.get_input_port(0).FixValue(context, tracking_vector(s=(s_right, s_left)))
+        tick(fsm, context)
+        return gait.Eval(context)
+
+    assert list(step(0.10)) == [0, 0, 0, 0]  # stance, no cycle yet
+    assert list(step(0.65)[:1]) == [1]  # swing past the stance fraction
+    step(0.95)
+    assert step(0.02)[2] == 1  # wrap: right cycle ends
+    assert step(0.97)[2] == 1  # jitter back across the seam does not count ...
+    assert step(0.03)[2] == 1  # ... until the leg has passed mid-cycle again
+    step(0.5)
+    step(0.9)
+    assert step(0.05)[2] == 2
+
+
+@pytest.fixture
+def bank(loaded):
+    return controller_bank(loaded)
+
+
+def make_fes(bank, **kwargs):
+    fes = FesController(bank, period_s=DT, r_db=R_DB, r_fesb0=R0, normaliser=R_DB, phi=0.95,
+                        gamma0=1.0, stim_frequency_hz=25.0, **kwargs)
+    return fes, fes.CreateDefaultContext()
+
+
+def test_fes_controller_law_by_hand(bank):
+    fes, context = make_fes(bank)
+    err = np.deg2rad([0.0, 5.0, 0.0, 0.0])  # right knee wants 5° more flexion, stance
+    fes.GetInputPort("tracking").FixValue(context, tracking_vector(err))
+    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    tick(fes, context)
+    pw = fes.GetOutputPort("fes.pulse_width").Eval(context)
+    ch = list(bank.channels)
+    ham, quad = ch.index("hamstrings_r"), ch.index("quadriceps_r")
+    K_f = fes_gain(250.0, 600.0, R0)  # Table I right hamstring
+    assert pw[ham] == pytest.approx(250.0 + K_f * np.deg2rad(3.0))  # μ = γ = 1, 5° − 2°
+    assert pw[quad] == 0.0  # the antagonist stays off
+    assert np.count_nonzero(pw) == 1
+    # its estimated activation after one tick (T_e = 0.06: two poles) is between 0 and the
+    # first-order value, and the estimated fitness starts falling only from the next tick
+    a = fes.GetOutputPort("telemetry").Eval(context)[ham]
+    e = (pw[ham] - 250.0) / 350.0
+    assert 0.0 < a < e * (1 - np.exp(-DT / 0.2440))
+    assert fes.GetOutputPort("fitness").Eval(context)[ham] == 1.0
+
+
+def test_fes_gamma_ilc_after_a_cycle(bank):
+    fes, context = make_fes(bank)
+    k = bank.size
+    err = np.deg2rad([0.0, 4.0, 0.0, 0.0])  # Δq_f = 2° = r_db: normalised rms 1 ... in stance
+    fes.GetInputPort("tracking").FixValue(context, tracking_vector(err))
+    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    for _ in range(30):
+        tick(fes, context)
+    fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.zeros(4)))
+    fes.GetInputPort("gait").FixValue(context, np.array([1, 0, 0, 0]))  # swing, error 0
+    for _ in range(20):
+        tick(fes, context)
+    fes.GetInputPort("gait").FixValue(context, np.array([0, 0, 1, 0]))  # right cycle ends
+    tick(fes, context)
+    tel = fes.GetOutputPort("telemetry").Eval(context)
+    gamma_st, gamma_sw = tel[k:2 * k], tel[2 * k:3 * k]
+    ch = list(bank.channels)
+    for name in ("hamstrings_r", "quadriceps_r"):  # both knee muscles learn from the knee
+        m = ch.index(name)
+        assert gamma_st[m] == pytest.approx(1.0)  # 0.95·1 + 0.05·1
+        assert gamma_sw[m] == pytest.approx(0.95)  # 0.95·1 + 0.05·0
+    for name in ("hip_flexor_r",):
+        m = ch.index(name)
+        assert gamma_st[m] == pytest.approx(0.95) and gamma_sw[m] == pytest.approx(0.95)
+    for name in ("hamstrings_l", "hip_flexor_l"):  # the left leg's cycle did not end
+        m = ch.index(name)
+        assert gamma_st[m] == 1.0 and gamma_sw[m] == 1.0
+    rms = tel[3 * k + 4:]
+    assert rms[1] == pytest.approx(1.0) and rms[4 + 1] == 0.0
+
+
+def test_fes_disabled_and_non_adaptive(bank):
+    fes, context = make_fes(bank, enabled=False)
+    fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.deg2rad([9, 9, -9, -9])))
+    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    tick(fes, context)
+    assert not fes.GetOutputPort("fes.pulse_width").Eval(context).any()
+    fes, context = make_fes(bank, adaptive=False)
+    fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.zeros(4)))
+    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    tick(fes, context)
+    fes.GetInputPort("gait").FixValue(context, np.array([0, 0, 1, 1]))
+    tick(fes, context)
+    k = bank.size
+    np.testing.assert_array_equal(fes.GetOutputPort("telemetry").Eval(context)[k:3 * k], 1.0)
+
+
+def make_exo(**kwargs):
+    exo = ExoController(np.array([4.0, 0.7, 4.0, 0.7]), np.array([1, 1, 0, 0], dtype=bool),
+                        period_s=DT, r_db=R_DB, normaliser=R_DB, phi=0.95, K0=340.0,
+                        torque_limit=50.0, **kwargs)
+    return exo, exo.CreateDefaultContext()
+
+
+def test_exo_pd_outside_band_by_hand():
+    exo, context = make_exo()
+    err = np.deg2rad([8.0, 1.0, 8.0, 1.0])
+    exo.GetInputPort("tracking").FixValue(context, tracking_vector(err))
+    exo.GetInputPort("gait").FixValue(context, np.zeros(4))
+    exo.GetInputPort("r_fesb").FixValue(context, [R0])
+    tick(exo, context)
+    tau = exo.GetOutputPort("exo.torque").Eval(context)
+    dq_hip_r = np.deg2rad(2.0)  # right hip has FES: band r_fesb = 6°
+    dq_hip_l = np.deg2rad(6.0)  # left hip has none: band = dead band 2°
+    alpha = exo._alpha
+    for j, dq in ((0, dq_hip_r), (2, dq_hip_l)):
+        rate = alpha * dq / DT  # first tick: Δq_e rose from 0
+        expected = 340.0 * dq + 2.0 * np.sqrt(4.0) * np.sqrt(340.0) * rate
+        assert tau[j] == pytest.approx(min(expected, 50.0))
+    assert tau[1] == 0.0  # 1° is inside the band
+    # steady error: the rate decays, the torque tends to K·Δq_e
+    for _ in range(50):
+        tick(exo, context)
+    tau = exo.GetOutputPort("exo.torque").Eval(context)
+    assert tau[0] == pytest.approx(340.0 * dq_hip_r, rel=1e-6)
+
+
+def test_exo_stiffness_ilc_and_variants():
+    exo, context = make_exo()
+    exo.GetInputPort("r_fesb").FixValue(context, [R0])
+    exo.GetInputPort("gait").FixValue(context, np.zeros(4))
+    exo.GetInputPort("tracking").FixValue(
+        context, tracking_vector(np.deg2rad([7.0, 0.0, 0.0, 0.0])))  # Δq_e = 1° = r_db/2
+    for _ in range(40):
+        tick(exo, context)
+    exo.GetInputPort("gait").FixValue(context, np.array([0, 0, 1, 0]))
+    tick(exo, context)
+    K = exo.GetOutputPort("telemetry").Eval(context)[:8]
+    assert K[0] == pytest.approx(0.95 * 340 + 0.05 * 340 * 0.5)  # right hip stance
+    assert K[4] == 340.0  # right hip swing had no samples: unchanged
+    assert K[1] == pytest.approx(0.95 * 340)  # right knee stance: zero error
+    assert K[2] == 340.0  # left leg: no cycle ended
+    exo, context = make_exo(enabled=False)
+    exo.GetInputPort("r_fesb").FixValue(context, [R0])
+    exo.GetInputPort("gait").FixValue(context, np.zeros(4))
+    exo.GetInputPort("tracking").FixValue(context, tracking_vector(np.deg2rad([20] * 4)))
+    tick(exo, context)
+    assert not exo.GetOutputPort("exo.torque").Eval(context).any()
+
+
+def test_band_adapter():
+    band = BandAdapter(4, R0, period_s=DT)
+    context = band.CreateDefaultContext()
+    band.get_input_port(0).FixValue(context, [1.0, 0.5, 0.75, 0.75])
+    assert band.get_output_port(0).Eval(context)[0] == R0  # before the first tick
+    tick(band, context)
+    assert band.get_output_port(0).Eval(context)[0] == pytest.approx(R0 * 0.75)
+    fixed = BandAdapter(4, R0, period_s=DT, adaptive=False)
+    context = fixed.CreateDefaultContext()
+    fixed.get_input_port(0).FixValue(context, [0.1] * 4)
+    assert not fixed.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert fixed.get_output_port(0).Eval(context)[0] == R0
