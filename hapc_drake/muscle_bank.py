@@ -73,11 +73,11 @@ class MuscleStateModel:
         self.bank = bank
         self.dt = dt
         self.rho = np.atleast_1d(frequency_factor(stim_frequency_hz, bank.beta))
-        self._coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef
+        self.coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef
 
     def step(self, a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray
              ) -> None:
         """Advance a, ȧ, μ (arrays, updated in place) by dt with `pulse_width` (µs) held."""
         b = self.bank
         muscle_states_step(a, adot, mu, pulse_width, b.u_thr, b.u_sat, b.mu_min, b.t_fat,
-                           b.t_rec, self.rho, self.dt, self._coef)
+                           b.t_rec, self.rho, self.dt, self.coef)

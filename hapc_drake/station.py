@@ -6,14 +6,14 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantValueSource, MatrixGain, Saturation
+from pydrake.systems.primitives import Adder, ConstantValueSource, Demultiplexer, Saturation
 
 from hapc_drake.human_behaviour import cycle_schedule, intent_table
 from hapc_drake.muscle_bank import MuscleBank
 from hapc_drake.muscle_geometry import load_geometry, torque_tables
 from hapc_drake.plant import REFERENCE_HEIGHT_M, add_leg_plant, joint_index_maps
 from hapc_drake.reference_path import default_path
-from hapc_drake.scenario import LoadedScenario
+from hapc_drake.scenario import JOINT_NAMES, LoadedScenario
 from hapc_drake.systems import layout as L
 from hapc_drake.systems.fes_muscles import FesMuscles
 from hapc_drake.systems.human import Human
@@ -30,13 +30,6 @@ class StationFault:
     time_s: float = 0.0
 
 
-def _selector(rows: np.ndarray, columns: int) -> np.ndarray:
-    """Matrix picking `rows` of a vector of size `columns` (its transpose scatters back)."""
-    S = np.zeros((len(rows), columns))
-    S[np.arange(len(rows)), rows] = 1.0
-    return S
-
-
 def make_station(loaded: LoadedScenario, hardware: bool = False) -> Diagram:
     """The station Diagram. Ports: joint.position, joint.velocity, exo.torque_measured,
     fes.delivered, station.fault (out); exo.torque, fes.pulse_width (in). Simulation adds
@@ -47,25 +40,24 @@ def make_station(loaded: LoadedScenario, hardware: bool = False) -> Diagram:
     period = 1.0 / s.controller.rate_hz
     builder = DiagramBuilder()
     plant = add_leg_plant(builder, subject, s.plant)
-    nq, nv = plant.num_positions(), plant.num_velocities()
+
+    # The model declares its joints (and motors) in the port order, so the plant's state is
+    # [q, v] in JOINT_NAMES order and no reordering is needed; check it rather than assume.
     q_index, v_index = joint_index_maps(plant)
+    actuated = [plant.get_joint_actuator(i).joint().velocity_start()
+                for i in plant.GetJointActuatorIndices()]
+    order = np.arange(L.N_JOINTS)
+    if not (np.array_equal(q_index, order) and np.array_equal(v_index, order)
+            and np.array_equal(actuated, order) and plant.num_velocities() == L.N_JOINTS):
+        raise RuntimeError(f"the leg model's joints are not in the port order {JOINT_NAMES}")
+    joints = builder.AddNamedSystem("joint_state", Demultiplexer(2 * L.N_JOINTS, L.N_JOINTS))
+    builder.Connect(plant.get_state_output_port(), joints.get_input_port())
+    position, velocity = joints.get_output_port(0), joints.get_output_port(1)
 
-    state = plant.get_state_output_port()
-    position = builder.AddNamedSystem("joint_position", MatrixGain(_selector(q_index, nq + nv)))
-    velocity = builder.AddNamedSystem("joint_velocity",
-                                      MatrixGain(_selector(nq + v_index, nq + nv)))
-    builder.Connect(state, position.get_input_port())
-    builder.Connect(state, velocity.get_input_port())
-
-    # Exoskeleton motors: the H3 clamp, then the plant's joint actuators.
+    # Exoskeleton motors: the H3 clamp on the plant's joint actuators.
     limit = np.full(L.N_JOINTS, H3_TORQUE_LIMIT_NM)
     clamp = builder.AddNamedSystem("exo_clamp", Saturation(-limit, limit))
-    actuator_dofs = np.array([plant.get_joint_actuator(i).joint().velocity_start()
-                              for i in plant.GetJointActuatorIndices()])
-    to_actuators = _selector(v_index, nv) @ _selector(actuator_dofs, nv).T  # 4 joints → actuators
-    exo = builder.AddNamedSystem("exo_motors", MatrixGain(to_actuators.T))
-    builder.Connect(clamp.get_output_port(), exo.get_input_port())
-    builder.Connect(exo.get_output_port(), plant.get_actuation_input_port())
+    builder.Connect(clamp.get_output_port(), plant.get_actuation_input_port())
 
     # Human and FES muscles act as generalised forces on the joints.
     path = default_path()
@@ -84,22 +76,20 @@ def make_station(loaded: LoadedScenario, hardware: bool = False) -> Diagram:
         bank, torque_tables(model_muscles, recruited), period_s=period,
         stim_frequency_hz=s.controller.stim_frequency_hz))
     for system in (human, muscles):
-        builder.Connect(position.get_output_port(), system.GetInputPort("joint.position"))
-        builder.Connect(velocity.get_output_port(), system.GetInputPort("joint.velocity"))
+        builder.Connect(position, system.GetInputPort("joint.position"))
+        builder.Connect(velocity, system.GetInputPort("joint.velocity"))
     total = builder.AddNamedSystem("joint_torque_sum", Adder(2, L.N_JOINTS))
     builder.Connect(human.GetOutputPort("torque"), total.get_input_port(0))
     builder.Connect(muscles.GetOutputPort("torque"), total.get_input_port(1))
-    to_dofs = builder.AddNamedSystem("joint_to_dofs", MatrixGain(_selector(v_index, nv).T))
-    builder.Connect(total.get_output_port(), to_dofs.get_input_port())
-    builder.Connect(to_dofs.get_output_port(), plant.get_applied_generalized_force_input_port())
+    builder.Connect(total.get_output_port(), plant.get_applied_generalized_force_input_port())
 
     fault = builder.AddNamedSystem("fault", ConstantValueSource(
         AbstractValue.Make(StationFault())))
 
     builder.ExportInput(clamp.get_input_port(), "exo.torque")
     builder.ExportInput(muscles.GetInputPort("fes.pulse_width"), "fes.pulse_width")
-    builder.ExportOutput(position.get_output_port(), "joint.position")
-    builder.ExportOutput(velocity.get_output_port(), "joint.velocity")
+    builder.ExportOutput(position, "joint.position")
+    builder.ExportOutput(velocity, "joint.velocity")
     builder.ExportOutput(clamp.get_output_port(), "exo.torque_measured")
     builder.ExportOutput(muscles.GetOutputPort("fes.delivered"), "fes.delivered")
     builder.ExportOutput(fault.get_output_port(), "station.fault")

@@ -119,7 +119,7 @@ def test_fes_muscles_true_state_and_torque_sign(loaded):
         tick(muscles, context)
     delivered = muscles.GetOutputPort("fes.delivered").Eval(context)
     np.testing.assert_array_equal(delivered, [800.0, 0.0])  # clamped to the safety cap
-    a, mu = np.split(muscles.GetOutputPort("true_state").Eval(context), 2)
+    a, mu, _ = np.split(muscles.GetOutputPort("true_state").Eval(context), 3)
     assert a[0] > 0.9 and a[1] == 0.0
     assert mu[0] < 1.0 and mu[1] == 1.0
     torque = muscles.GetOutputPort("torque").Eval(context)

@@ -3,4 +3,4 @@ every agent costs microseconds; numpy's per-call overhead on 4–8 element array
 
 import numba
 
-jit = numba.njit(cache=True, error_model="numpy")
+jit = numba.njit(cache=True, error_model="numpy", boundscheck=True)

@@ -6,6 +6,7 @@ from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.laws.exo_law import critical_damping_coefficient, exo_torques
 from hapc_drake.laws.ilc import update_stiffness
+from hapc_drake.laws.jit import jit
 from hapc_drake.systems import layout as L
 from hapc_drake.systems.ilc_memory import ACCUMULATOR_INDEX, accumulate, close_cycles
 
@@ -15,7 +16,8 @@ RATE_FILTER_HZ = 15.0  # cut-off of the first-order filter on the sampled Δq̇_
 class ExoController(LeafSystem):
     """Inputs `tracking`, `gait`, `r_fesb` (rad); state outputs `exo.torque` (N·m) and
     `telemetry` = [K (8, per phase and joint, N·m/rad), Δq_e (4, rad), rms_exo (8, last
-    closed cycle)].
+    closed cycle), then the controller's memory: Σ Δq_e² (8), samples (8), cycles seen (2),
+    previous Δq_e (4), filtered Δq̇_e (4)].
 
     The band of a joint is r_fesb where FES acts on that joint, else the dead band r_db.
     `enabled=False` (FPC) commands 0 N·m; `adaptive=False` (HPC) holds K = K⁰.
@@ -37,26 +39,17 @@ class ExoController(LeafSystem):
         self._r_fesb = self.DeclareVectorInputPort("r_fesb", 1)
         self._torque = self.DeclareDiscreteState(np.zeros(L.N_JOINTS))
         self._tel = self.DeclareDiscreteState(
-            np.concatenate([np.full(L.JOINT_PHASE_SIZE, K0), np.zeros(4 + 8)]))
-        # [Σ Δq_e² (8), samples (8), cycles seen (2), previous Δq_e (4), filtered Δq̇_e (4)]
-        self._memory = self.DeclareDiscreteState(np.zeros(8 + 8 + 2 + 8))
+            np.concatenate([np.full(L.JOINT_PHASE_SIZE, K0), np.zeros(4 + 8), np.zeros(26)]))
         self.DeclareStateOutputPort("exo.torque", self._torque)
         self.DeclareStateOutputPort("telemetry", self._tel)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
     def _update(self, context, discrete_state) -> None:
-        tracking = self._tracking.Eval(context)
-        gait = self._gait.Eval(context)
-        r_fesb = self._r_fesb.Eval(context)[0]
         # discrete_state starts as a copy of the current state: update it in place.
+        gait = self._gait.Eval(context)
         torque = discrete_state.get_mutable_vector(self._torque).get_mutable_value()
         tel = discrete_state.get_mutable_vector(self._tel).get_mutable_value()
-        mem = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
-        K, rms_tel = tel[:8], tel[12:]
-        sum_sq, count, seen = mem[:8], mem[8:16], mem[16:18]
-        rate_memory = mem[18:].reshape(2, L.N_JOINTS)
-        pr, pl = int(gait[0]), int(gait[1])
-
+        K, rms_tel, sum_sq, count, seen = tel[:8], tel[12:20], tel[20:28], tel[28:36], tel[36:38]
         ended = [gait[2] > seen[0], gait[3] > seen[1]]
         if ended[0] or ended[1]:
             rms, closed, learn = close_cycles(sum_sq, count, ended, self._normaliser)
@@ -64,11 +57,21 @@ class ExoController(LeafSystem):
             if self._adaptive:
                 K[learn] = update_stiffness(K[learn], rms[learn], self._phi, self._K0)
             seen[:] = gait[2:4]
+        exo_tick(self._tracking.Eval(context)[L.ERR], int(gait[0]), int(gait[1]),
+                 self._r_fesb.Eval(context)[0], self._r_db, self._fes_joints, self._c_cr,
+                 self._limit, self._dt, self._alpha, self._enabled, torque, tel)
 
-        band = self._r_db + self._fes_joints * (r_fesb - self._r_db)
-        dq_e = tel[8:12]
-        exo_torques(tracking[L.ERR], band, K[ACCUMULATOR_INDEX[pr, pl]], self._c_cr,
-                    self._limit, self._dt, self._alpha, rate_memory, dq_e, torque)
-        accumulate(sum_sq, count, dq_e, pr, pl)
-        if not self._enabled:
-            torque[:] = 0.0
+
+@jit
+def exo_tick(err, phase_right, phase_left, r_fesb, r_db, fes_joints, c_cr, limit, dt, alpha,
+             enabled, torque, tel) -> None:
+    """One tick of the exoskeleton controller in place (telemetry layout as in
+    ExoController): band per joint, Δq_e and the PD torque, and the ILC accumulation."""
+    K, dq_e, sum_sq, count = tel[:8], tel[8:12], tel[20:28], tel[28:36]
+    rate_memory = tel[38:46].reshape(2, 4)
+    band = r_db + fes_joints * (r_fesb - r_db)
+    exo_torques(err, band, K[ACCUMULATOR_INDEX[phase_right, phase_left]], c_cr, limit, dt,
+                alpha, rate_memory, dq_e, torque)
+    accumulate(sum_sq, count, dq_e, phase_right, phase_left)
+    if not enabled:
+        torque[:] = 0.0
