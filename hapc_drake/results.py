@@ -68,7 +68,7 @@ def align(log: RunLog, k: int) -> Ticks:
     )
 
 
-def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], np.ndarray | list]:
+def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarray]]:
     """Header and rows of ticks.csv (angles in degrees, torques N·m, pulse widths µs)."""
     header = ["time"]
     columns = [t.time]
@@ -172,17 +172,16 @@ def summary(t: Ticks, loaded: LoadedScenario, wall_s: dict) -> dict:
     return result
 
 
-def _write_csv(path: Path, header: list[str], columns_or_rows, by_columns: bool) -> None:
+def _cell(value) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    """A CSV file from a header and rows of floats (6 significant digits) and labels."""
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(header)
-        if by_columns:
-            formatted = [np.char.mod("%.6g", c) if np.issubdtype(np.asarray(c).dtype, np.floating)
-                         else np.asarray(c).astype(str) for c in columns_or_rows]
-            writer.writerows(zip(*formatted, strict=True))
-        else:
-            writer.writerows([f"{v:.6g}" if isinstance(v, float) else v for v in row]
-                             for row in columns_or_rows)
+        writer.writerows([_cell(v) for v in row] for row in rows)
 
 
 def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
@@ -191,9 +190,10 @@ def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
     channels = loaded.scenario.channels
     ticks = align(log, len(channels))
     header, columns = tick_table(ticks, channels)
-    _write_csv(out / "ticks.csv", header, columns, by_columns=True)
+    _write_csv(out / "ticks.csv", header, zip(*(np.asarray(c).tolist() for c in columns),
+                                               strict=True))
     header, rows = cycle_rows(ticks, channels)
-    _write_csv(out / "cycles.csv", header, rows, by_columns=False)
+    _write_csv(out / "cycles.csv", header, rows)
     result = summary(ticks, loaded, log.wall_s)
     (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
     scenario = loaded.scenario
