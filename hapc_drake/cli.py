@@ -51,6 +51,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hapc_drake.results import align, write_results
     from hapc_drake.simulate import simulate
 
+    print("building the diagram (the very first run also compiles the kernels, ~10 s)")
     log = simulate(loaded, duration_s=args.duration, progress=not args.quiet)
     w = log.wall_s
     print(f"simulated {w['simulated']:.1f} s in {w['simulate']:.2f} s wall "

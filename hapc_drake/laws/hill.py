@@ -12,8 +12,9 @@ not, Millard's quintic Bézier curves:
 * force-velocity: Hill's hyperbola (1 + v)/(1 − 4v) for shortening (curvature 0.25, which
   gives Millard's isometric slope 5) and its mirror 1.4 − 0.4(1 − v)/(1 + 11.5v) for
   lengthening (slope 5 at 0, exactly 1.4 at v = 1); C1 at v = 0, constant beyond ±1.
-* passive force-length: (e^z − 1 − z)/(e − 2) with z = (l − 1)/0.7, i.e. 0 with zero slope
-  at l = 1 and 1 at l = 1.7 (Millard's strain 0.7 at one normalised force).
+
+Passive fibre force is not modelled: the stimulated muscles add only their active force, so
+the simulated body's passive properties do not depend on which muscles are stimulated.
 """
 
 import numpy as np
@@ -28,7 +29,6 @@ SHALLOW_SLOPE = 0.8616
 PLATEAU_START = 0.95
 FV_MAX_ECCENTRIC = 1.4
 FV_ISOMETRIC_SLOPE = 5.0
-PASSIVE_STRAIN_AT_ONE = 0.7
 MIN_NORM_FIBRE_LENGTH = 0.01  # guard: fibres never shorter than 1 % of l_opt
 
 _FL_X = np.array([L_MIN_ACTIVE, L_TRANSITION, 1.0, L_MAX_ACTIVE])
@@ -104,7 +104,7 @@ def fibre_state(
 def pennation_cosine(l_norm: ArrayLike, pennation_opt: ArrayLike) -> np.ndarray:
     """cos α for the constant-thickness pennation model at normalised fibre length l_norm.
 
-    Companion of `fibre_state` for `muscle_force`'s pennation_cos argument.
+    Companion of `fibre_state`: the fibre force's component along the tendon is F·cos α.
     """
     l_norm = np.maximum(np.asarray(l_norm, dtype=float), MIN_NORM_FIBRE_LENGTH)
     sin_alpha = np.clip(np.sin(np.asarray(pennation_opt, dtype=float)) / l_norm, 0.0, 1.0)

@@ -8,7 +8,6 @@ import numpy as np
 
 N_JOINTS = 4
 N_LEGS = 2
-STANCE, SWING = 0, 1
 PHASES = ("stance", "swing")
 LEG_OF_JOINT = np.array([0, 0, 1, 1])
 JOINTS_OF_LEG = (np.array([0, 1]), np.array([2, 3]))
@@ -25,15 +24,10 @@ PHASE = slice(0, 2)  # 0 stance, 1 swing per leg
 CYCLE = slice(2, 4)  # completed cycles per leg
 GAIT_SIZE = 4
 
-JOINT_PHASE_SIZE = N_PHASE_JOINT = 2 * N_JOINTS
+JOINT_PHASE_SIZE = 2 * N_JOINTS
 
 
 def joint_phase_index(leg_phase: np.ndarray) -> np.ndarray:
     """Flat index into a per-joint-and-phase array for each joint, given the legs' phases."""
     return leg_phase[LEG_OF_JOINT].astype(int) * N_JOINTS + np.arange(N_JOINTS)
 
-
-def leg_entries(leg: int) -> np.ndarray:
-    """Flat indices (both phases) of a leg's joints in a per-joint-and-phase array."""
-    joints = JOINTS_OF_LEG[leg]
-    return np.concatenate([joints, joints + N_JOINTS])
