@@ -40,6 +40,14 @@ def _mark(ax, switches: np.ndarray) -> None:
         ax.axvline(x, color="0.5", linestyle=":", linewidth=1.5)
 
 
+def _legends(ax, twin) -> None:
+    """One legend for an axis and its twin, outside the plot on the right."""
+    handles, labels = ax.get_legend_handles_labels()
+    more, more_labels = twin.get_legend_handles_labels()
+    ax.legend(handles + more, labels + more_labels, loc="upper left", fontsize=7,
+              bbox_to_anchor=(1.07, 1.0), borderaxespad=0.0)
+
+
 def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
     """Three stacked panels over time for one leg, behaviour switch marked (paper Fig. 3)."""
     leg = 0 if LEG == "right" else 1
@@ -47,7 +55,7 @@ def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
     channels = loaded.scenario.channels
     mine = [m for m, c in enumerate(channels) if channel_side(c) == LEG]
     switches = _switches(t)
-    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(13, 10), sharex=True)
     colors = {"hip": "tab:blue", "knee": "tab:orange"}
 
     ax = axes[0]
@@ -62,8 +70,7 @@ def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
         twin.plot(mid, rms[:, col], "o", ms=3, color=colors[kind], alpha=0.6,
                   label=f"RMS torque {kind}")
     twin.set_ylabel("RMS exo torque per cycle (N·m)")
-    ax.legend(loc="upper right", fontsize=8, ncol=2)
-    twin.legend(loc="center right", fontsize=8)
+    _legends(ax, twin)
     ax.set_title(f"(a) exoskeleton stiffness and assistance — {LEG} leg")
 
     ax = axes[1]
@@ -78,8 +85,7 @@ def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
                       label=f"γ {channels[m]} {L.PHASES[phase]}")
     twin.set_ylabel("FES ILC gain γ")
     twin.set_ylim(-0.05, 1.05)
-    ax.legend(loc="upper right", fontsize=8)
-    twin.legend(loc="center right", fontsize=7, ncol=2)
+    _legends(ax, twin)
     ax.set_title("(b) trajectory error and adaptation of γ")
 
     ax = axes[2]
@@ -91,8 +97,7 @@ def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
     for col, m in enumerate(mine):
         twin.plot(mid, rms[:, col], "o", ms=3, alpha=0.6, label=f"RMS pw {channels[m]}")
     twin.set_ylabel("RMS pulse width per cycle (µs)")
-    ax.legend(loc="upper left", fontsize=7)
-    twin.legend(loc="upper right", fontsize=7)
+    _legends(ax, twin)
     ax.set_title("(c) muscle fatigue and stimulation")
     ax.set_xlabel("time (s)")
     for ax in axes:
