@@ -39,7 +39,7 @@ def main() -> None:
     runs = []
     for i in range(args.repeats):
         started = time.perf_counter()
-        log = simulate(loaded, progress=False)
+        log = simulate(loaded)
         total = time.perf_counter() - started
         runs.append(log.wall_s | {"total": total})
         print(f"run {i + 1}: simulate {log.wall_s['simulate']:.3f} s for "

@@ -11,6 +11,19 @@ from hapc_drake.data_files import scenarios_dir
 from hapc_drake.typed_yaml import ConfigError
 
 
+def progress_bar(stream):
+    """A progress callback drawing one updating line on `stream` (a terminal)."""
+    def show(fraction: float, elapsed: float) -> None:
+        width = 30
+        done = int(width * fraction)
+        stream.write(f"\r  simulating [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%"
+                     f" {elapsed:5.1f} s")
+        if fraction >= 1.0:
+            stream.write("\n")
+        stream.flush()
+    return show
+
+
 class UsageError(ValueError):
     """A command-line argument outside what is allowed."""
 
@@ -52,7 +65,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hapc_drake.simulate import simulate
 
     print("building the diagram (the very first run also compiles the kernels, ~10 s)")
-    log = simulate(loaded, duration_s=args.duration, progress=not args.quiet)
+    log = simulate(loaded, duration_s=args.duration,
+                   on_progress=None if args.quiet else progress_bar(sys.stderr))
     w = log.wall_s
     print(f"simulated {w['simulated']:.1f} s in {w['simulate']:.2f} s wall "
           f"({w['simulated'] / w['simulate']:.0f}x real time; build {w['build']:.2f} s)")
@@ -71,6 +85,55 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"results: {out.resolve()}")
     for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
               *[p.name for p in figures]]:
+        print(f"  {f}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Run every variant the scenario lists in parallel and write the comparison."""
+    from hapc_drake.scenario import load_scenario
+
+    loaded = load_scenario(args.scenario)
+    s = loaded.scenario
+    if not s.variants:
+        raise ConfigError(loaded.scenario_file, "variants",
+                          "must list the controllers to compare, e.g. [HAPC, HPC, EPC, FPC]")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1 (got {args.jobs})")
+    out = _prepare_out(args.out, f"{s.name}-compare", args.force)
+    print(f"comparing {', '.join(s.variants)} on scenario {s.name} ({loaded.scenario_file}); "
+          f"{args.jobs or 'one per core'} worker(s)")
+
+    from hapc_drake.compare import run_variants
+    from hapc_drake.comparison import (
+        hpc_to_hapc_changes,
+        joint_muscles,
+        normalised_table,
+        write_comparison,
+    )
+    from hapc_drake.plots import figure_comparison
+
+    def show(done: dict[str, float]) -> None:
+        if not args.quiet:
+            line = " | ".join(f"{v} {100 * f:3.0f}%" for v, f in done.items())
+            sys.stderr.write(f"\r  {line}  {time.perf_counter() - started:5.1f} s")
+            sys.stderr.flush()
+
+    started = time.perf_counter()
+    summaries = run_variants(str(loaded.scenario_file), s.variants, out, args.jobs, show)
+    if not args.quiet:
+        sys.stderr.write("\n")
+    print(f"ran {len(summaries)} variants in {time.perf_counter() - started:.1f} s wall")
+    by_joint = joint_muscles(s.channels, loaded.subject.muscles)
+    table = normalised_table(summaries, by_joint)
+    changes = (hpc_to_hapc_changes(summaries, by_joint, s.reported_changes_percent)
+               if {"HAPC", "HPC"} <= set(s.variants) else None)
+    write_comparison(out, table, changes, s.name)
+    figure_comparison(table, out / "comparison.png", f"{s.name}: variants normalised to HAPC")
+    print((out / "comparison.md").read_text())
+    print(f"results: {out.resolve()}")
+    for f in ["comparison.md", "comparison.csv", "comparison.json", "comparison.png",
+              *[f"{v}/" for v in s.variants]]:
         print(f"  {f}")
     return 0
 
@@ -102,6 +165,20 @@ def build_parser() -> argparse.ArgumentParser:
                      help="simulate only this many seconds (default: all the human's cycles)")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(run=cmd_simulate)
+    cmp = sub.add_parser("compare", help="run the scenario's controller variants side by side",
+                         description="Run every variant the scenario lists (HAPC, HPC, EPC, "
+                         "FPC) on the same simulated subject and behaviour, in parallel worker "
+                         "processes, and write DIR/<variant>/ (as hapc simulate), "
+                         "comparison.csv/.json/.md and comparison.png (normalised to HAPC).")
+    cmp.add_argument("scenario", help="bundled scenario name or path (must list `variants`)")
+    cmp.add_argument("--out", type=Path, default=None,
+                     help="results folder (default: results/<scenario>-compare-<date-time>)")
+    cmp.add_argument("--jobs", type=int, default=None,
+                     help="worker processes (default: one per core)")
+    cmp.add_argument("--force", action="store_true",
+                     help="if --out exists and is not empty, rename it aside and continue")
+    cmp.add_argument("--quiet", action="store_true", help="no progress line")
+    cmp.set_defaults(run=cmd_compare)
     lst = sub.add_parser("scenarios", help="list the bundled scenarios")
     lst.set_defaults(run=cmd_scenarios)
     return parser

@@ -32,8 +32,10 @@ class Variant:
 VARIANT_FLAGS = {
     "HAPC": Variant(fes=True, exo=True, adapt_fes=True, adapt_exo=True, adapt_band=True),
     "HPC": Variant(fes=True, exo=True, adapt_fes=False, adapt_exo=False, adapt_band=False),
-    "EPC": Variant(fes=False, exo=True, adapt_fes=False, adapt_exo=True, adapt_band=False),
-    "FPC": Variant(fes=True, exo=False, adapt_fes=True, adapt_exo=False, adapt_band=False),
+    # The single-actuator baselines are plain path controllers (Duschau-Wicke et al. 2010):
+    # fixed gains; adaptation is what the paper adds in HAPC.
+    "EPC": Variant(fes=False, exo=True, adapt_fes=False, adapt_exo=False, adapt_band=False),
+    "FPC": Variant(fes=True, exo=False, adapt_fes=False, adapt_exo=False, adapt_band=False),
 }
 
 

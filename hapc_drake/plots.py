@@ -174,6 +174,36 @@ def figure_joints(t: Ticks, path: Path, seconds: float = 6.0) -> None:
     plt.close(fig)
 
 
+def figure_comparison(table: list[dict], path: Path, title: str) -> None:
+    """Grouped bars of the normalised metrics per variant (HAPC = 1), as the paper's Fig. 4,
+    and the sum of the normalised costs."""
+    keys = ("error", "exo", "stim", "fatigue")
+    labels = ("tracking error", "robotic assistance", "FES", "muscle fatigue")
+    fig, (ax, ax_sum) = plt.subplots(1, 2, figsize=(12, 4.5),
+                                     gridspec_kw={"width_ratios": [4, 1.3]})
+    width = 0.8 / len(table)
+    x = np.arange(len(keys))
+    for i, row in enumerate(table):
+        values = [row[f"{k}_norm"] or 0.0 for k in keys]
+        bars = ax.bar(x + (i - (len(table) - 1) / 2) * width, values, width, label=row["variant"])
+        ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1)
+    ax.axhline(1.0, color="0.4", linewidth=0.8, linestyle="--")
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("normalised to HAPC = 1")
+    ax.legend()
+    ax.grid(axis="y", alpha=0.3)
+    sums = [row["sum_norm"] for row in table]
+    bars = ax_sum.bar([row["variant"] for row in table], sums,
+                      color=[f"C{i}" for i in range(len(table))])
+    ax_sum.bar_label(bars, fmt="%.2f", fontsize=8)
+    ax_sum.set_title("sum of normalised costs")
+    ax_sum.grid(axis="y", alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def write_figures(out: Path, t: Ticks, loaded: LoadedScenario) -> list[Path]:
     """All figures of a run into `out`; returns their paths."""
     files = [out / "fig3_adaptation.png", out / "path.png", out / "joints.png"]

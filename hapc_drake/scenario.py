@@ -84,13 +84,21 @@ class PlantConfig:
 
 @dc.dataclass
 class Scenario:
-    """A whole simulation or rig session description."""
+    """A whole simulation or rig session description.
+
+    `duration_s` (s) limits a run (default: all the human's cycles); `variants` are the
+    controllers `hapc compare` runs (HAPC among them, the normalisation reference);
+    `reported_changes_percent` are a paper's reported HPC → HAPC changes, shown beside ours.
+    """
 
     name: str = "scenario"
     description: str = ""
     subject: str = "pilot"
     seed: int = 0
+    duration_s: float | None = None
     channels: list[str] = dc.field(default_factory=list)
+    variants: list[str] = dc.field(default_factory=list)
+    reported_changes_percent: dict[str, float] = dc.field(default_factory=dict)
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
     human: HumanConfig = dc.field(default_factory=HumanConfig)
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
@@ -135,12 +143,28 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     c.in_range(s.controller, "exo_torque_limit_nm", 0.0, 50.0)
     c.in_range(s.controller, "search_window", 2, 50)
     check.require(len(set(s.channels)) == len(s.channels), "channels", "without repeats")
+    check.require(s.duration_s is None or s.duration_s > 0, "duration_s", "> 0 s or absent",
+                  s.duration_s)
+    for i, variant in enumerate(s.variants):
+        check.require(variant in VARIANTS, f"variants[{i}]", f"one of {list(VARIANTS)}",
+                      variant)
+    check.require(not s.variants or ("HAPC" in s.variants and len(set(s.variants)) ==
+                                     len(s.variants)), "variants",
+                  "a list without repeats that includes HAPC (the reference = 1)", s.variants)
     for i, channel in enumerate(s.channels):
         check.require(channel in subject.muscles, f"channels[{i}]",
                       f"a muscle of the subject file: {sorted(subject.muscles)}", channel)
     for channel in s.true_muscle_overrides:
         check.require(channel in s.channels, f"true_muscle_overrides.{channel}",
                       f"one of the scenario's channels {s.channels}")
+    quantities = ("exo", "stim", "error", "fatigue")
+    for key in s.reported_changes_percent:
+        parts = key.split(".")
+        check.require(len(parts) in (2, 3) and parts[0] in JOINTS and parts[1] in quantities
+                      and (len(parts) == 2 or parts[2] in LEGS),
+                      f"reported_changes_percent.{key}",
+                      f"a key <joint>.<quantity>[.<leg>] with joint in {list(JOINTS)}, quantity "
+                      f"in {list(quantities)}, leg in {list(LEGS)}")
     h = check.at("human")
     h.positive(s.human, "cycle_period_s")
     h.in_range(s.human, "period_cv", 0.0, 0.3)

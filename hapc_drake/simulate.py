@@ -1,8 +1,8 @@
 """Assemble station + controller for a scenario, simulate it with progress, and return the
 100 Hz logs (pure data; writing files and figures is elsewhere)."""
 
-import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,36 +65,32 @@ def assemble(loaded: LoadedScenario) -> Assembled:
     return Assembled(diagram, station, controller, logger, layout)
 
 
-def _progress(fraction: float, started: float, stream) -> None:
-    width = 30
-    done = int(width * fraction)
-    elapsed = time.perf_counter() - started
-    stream.write(f"\r  simulating [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}% "
-                 f"{elapsed:5.1f} s")
-    stream.flush()
+ProgressCallback = Callable[[float, float], None]  # (fraction done, wall seconds so far)
 
 
-def simulate(loaded: LoadedScenario, duration_s: float | None = None, progress: bool = True,
-             stream=sys.stderr) -> RunLog:
-    """Run the scenario for all its human cycles (or `duration_s`) and return the logs;
-    wall_s has 'build' (diagram and first tick: startup), 'simulate' and 'simulated' (s)."""
+def run_duration(loaded: LoadedScenario, schedule_duration: float,
+                 duration_s: float | None = None) -> float:
+    """Seconds to simulate: `duration_s`, else the scenario's `duration_s`, else all the human's
+    cycles."""
+    if duration_s is not None:
+        return duration_s
+    return loaded.scenario.duration_s or schedule_duration
+
+
+def simulate(loaded: LoadedScenario, duration_s: float | None = None,
+             on_progress: ProgressCallback | None = None) -> RunLog:
+    """Run the scenario (see `run_duration`) and return the logs; wall_s has 'build'
+    (diagram and first tick: startup), 'simulate' and 'simulated' (s)."""
     t0 = time.perf_counter()
     parts = assemble(loaded)
     human = parts.station.GetSubsystemByName("human")
-    schedule = human.schedule
-    end = schedule.duration if duration_s is None else duration_s
+    end = run_duration(loaded, human.schedule.duration, duration_s)
     simulator = Simulator(parts.diagram)
     context = simulator.get_mutable_context()
     plant = parts.station.GetSubsystemByName("plant")
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    q0, v0, _ = human.intention(0.0, 0)
-    from hapc_drake.plant import joint_index_maps  # local: keeps module import light
-
-    q_index, v_index = joint_index_maps(plant)
-    q, v = np.zeros(plant.num_positions()), np.zeros(plant.num_velocities())
-    q[q_index], v[v_index] = q0, v0
-    plant.SetPositions(plant_context, q)
-    plant.SetVelocities(plant_context, v)
+    q0, v0, _ = human.intention(0.0, 0)  # the station keeps the plant's dofs in joint order
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context),
+                                    np.concatenate([q0, v0]))
     simulator.Initialize()
     # The first tick loads the numba-compiled kernels from their disk cache (startup).
     simulator.AdvanceTo(min(end, 1.0 / loaded.scenario.controller.rate_hz))
@@ -104,15 +100,11 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None, progress: 
     while t < end - 1e-9:
         t = min(end, t + chunk)
         simulator.AdvanceTo(t)
-        if progress:
-            _progress(t / end, t1, stream)
-    if progress:
-        stream.write("\n")
+        if on_progress is not None:
+            on_progress(t / end, time.perf_counter() - t1)
     t2 = time.perf_counter()
     log = parts.logger.FindLog(context)
     data = log.data()
     signals = {name: data[rows].T.copy() for name, rows in parts.layout.items()}
-    sample_time = log.sample_times().copy()
-    return RunLog(time=sample_time, signals=signals,
+    return RunLog(time=log.sample_times().copy(), signals=signals,
                   wall_s={"build": t1 - t0, "simulate": t2 - t1, "simulated": end})
-

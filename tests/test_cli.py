@@ -161,7 +161,7 @@ def short_run():
     from hapc_drake.simulate import simulate
 
     loaded = load_scenario("high_low_error")
-    return loaded, simulate(loaded, duration_s=0.3, progress=False)
+    return loaded, simulate(loaded, duration_s=0.3)
 
 
 def test_results_tables_and_resolved_files(short_run, tmp_path):
@@ -200,7 +200,7 @@ def test_results_folder_reruns_on_its_own(short_run, tmp_path):
     again = load_scenario(str(moved / "scenario.yaml"))
     second = tmp_path / "second"
     second.mkdir()
-    write_results(second, again, simulate(again, duration_s=0.2, progress=False))
+    write_results(second, again, simulate(again, duration_s=0.2))
     rows = (second / "ticks.csv").read_text().splitlines()
     assert rows[0] == (moved / "ticks.csv").read_text().splitlines()[0]
     assert len(rows) == 1 + 20

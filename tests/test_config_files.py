@@ -77,7 +77,8 @@ def assert_config_error(scenario: Path, field: str, *fragments: str,
 def test_unknown_top_level_key(tmp_path):
     path = scenario_file(tmp_path, "seed: 1", "seed: 1\nbogus: 3")
     allowed = ", ".join(f.name for f in dc.fields(Scenario))
-    assert allowed == ("name, description, subject, seed, channels, controller, human, plant, "
+    assert allowed == ("name, description, subject, seed, duration_s, channels, variants, "
+                       "reported_changes_percent, controller, human, plant, "
                        "true_muscle_overrides")
     assert_config_error(path, "bogus", f"unknown key; allowed keys here: {allowed}")
 

@@ -25,7 +25,7 @@ def run(tmp_path_factory):
     scenario_file = folder / "short.yaml"
     scenario_file.write_text(text.replace("subject: pilot", "subject: pilot"))
     loaded = load_scenario(str(scenario_file))
-    log = simulate(loaded, progress=False)
+    log = simulate(loaded)
     out = folder / "results"
     out.mkdir()
     summary = write_results(out, loaded, log)

@@ -13,7 +13,7 @@ K0 = 340.0
 @pytest.fixture(scope="module")
 def ticks():
     loaded = load_scenario("high_low_error")
-    log = simulate(loaded, progress=False)
+    log = simulate(loaded)
     return loaded, align(log, len(loaded.scenario.channels))
 
 
