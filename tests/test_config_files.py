@@ -408,3 +408,25 @@ def test_resolved_scenario_round_trips_through_yaml_dump_typed(tmp_path):
     subject_file = write(tmp_path, "subject.yaml", yaml_dump_typed(loaded.subject))
     assert load_subject(subject_file) == loaded.subject
     assert isinstance(load_subject(subject_file), Subject)
+
+
+# --- comparison fields ------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("variants", "field", "fragment"), [
+    ("[HPC, EPC]", "variants", "includes HAPC"),
+    ("[HAPC, HAPC]", "variants", "without repeats"),
+    ("[HAPC, XPC]", "variants[1]", "one of ['HAPC', 'HPC', 'EPC', 'FPC']"),
+])
+def test_bad_variant_lists(tmp_path, variants, field, fragment):
+    path = scenario_file(tmp_path, "seed: 1", f"seed: 1\nvariants: {variants}")
+    assert_config_error(path, field, fragment)
+
+
+def test_reported_change_keys_and_duration(tmp_path):
+    path = scenario_file(tmp_path, "seed: 1", "seed: 1\nreported_changes_percent: {ankle.exo: 1}")
+    assert_config_error(path, "reported_changes_percent.ankle.exo", "<joint>.<quantity>[.<leg>]")
+    path = scenario_file(tmp_path, "seed: 1", "seed: 1\nduration_s: -5")
+    assert_config_error(path, "duration_s", "> 0 s")
+    loaded = load_scenario("pilot_experiment")
+    assert loaded.scenario.duration_s == 600.0 and loaded.scenario.variants == ["HAPC", "HPC"]
+    assert loaded.scenario.reported_changes_percent["knee.fatigue"] == -37.0
