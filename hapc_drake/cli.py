@@ -7,7 +7,8 @@ from datetime import datetime
 from pathlib import Path
 
 from hapc_drake import __version__
-from hapc_drake.data_files import scenarios_dir
+from hapc_drake.data_files import SHARED_REFERENCE, scenarios_dir
+from hapc_drake.identification import cli as identification_cli
 from hapc_drake.typed_yaml import ConfigError
 
 
@@ -138,6 +139,23 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run the benchmark cases, print the table and write the JSON."""
+    import json
+
+    from hapc_drake.benchmark import run_bench, table
+
+    if args.out is not None and args.out.exists():
+        raise FileExistsError(f"--out {args.out}: exists; choose a new file name")
+    result = run_bench(args.quick, args.osim)
+    print(table(result))
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(result, indent=2) + "\n")
+        print(f"wrote {args.out.resolve()}")
+    return 0
+
+
 def cmd_scenarios(_: argparse.Namespace) -> int:
     """List the bundled scenarios."""
     for file in sorted(scenarios_dir().glob("*.yaml")):
@@ -179,8 +197,21 @@ def build_parser() -> argparse.ArgumentParser:
                      help="if --out exists and is not empty, rename it aside and continue")
     cmp.add_argument("--quiet", action="store_true", help="no progress line")
     cmp.set_defaults(run=cmd_compare)
+    bench = sub.add_parser("bench", help="speed benchmarks (and the OpenSim peer)",
+                           description="Time the 64-cycle HAPC scenario (with its deviation "
+                           "from a 1 ms reference run), a 10-minute pilot run, the controller "
+                           "per 100 Hz tick, the parallel four-variant comparison, and the "
+                           "same simulation in OpenSim (needs `pip install .[peer]`; skipped "
+                           "otherwise). Takes a few minutes; --quick a shorter version.")
+    bench.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
+    bench.add_argument("--quick", action="store_true", help="short runs (about a minute)")
+    osim = SHARED_REFERENCE / "gait10dof18musc.osim"
+    bench.add_argument("--osim", type=Path, default=osim,
+                       help=f"OpenSim model for the peer case (default {osim})")
+    bench.set_defaults(run=cmd_bench)
     lst = sub.add_parser("scenarios", help="list the bundled scenarios")
     lst.set_defaults(run=cmd_scenarios)
+    identification_cli.add_commands(sub)
     return parser
 
 

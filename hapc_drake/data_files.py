@@ -6,6 +6,9 @@ from importlib import resources
 from pathlib import Path
 
 SOURCE_ROOT = Path(__file__).resolve().parent.parent  # the checkout, when run from source
+# OpenSim's reference files (CC BY 3.0) beside the checkout, as the workplace lays them out;
+# never copied into the package, only used where a benchmark or test needs them.
+SHARED_REFERENCE = SOURCE_ROOT.parent / "shared" / "reference"
 
 
 def _package_dir(package: str, source_folder: str) -> Path:
