@@ -102,6 +102,38 @@ def case_controller_tick(loaded: LoadedScenario, seconds: float) -> dict:
             "ticks": len(per_tick) * block, "wall_s_median": statistics.median(per_tick) * 1e-6}
 
 
+def case_floor(ticks: int = 2000) -> dict:
+    """Calibration: seven trivial Python LeafSystems with one 100 Hz update each (Eval an
+    input, write a state) — the framework's floor per tick on this machine at this moment,
+    to read the other figures against (shared machines vary)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    class Trivial(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.u = self.DeclareVectorInputPort("u", 4)
+            self.x = self.DeclareDiscreteState(4)
+            self.DeclareStateOutputPort("y", self.x)
+            self.DeclarePeriodicDiscreteUpdateEvent(0.01, 0.0, self.update)
+
+        def update(self, context, state):
+            state.get_mutable_vector(self.x).get_mutable_value()[:] = self.u.Eval(context)
+
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource([1.0, 2.0, 3.0, 4.0]))
+    for _ in range(7):
+        builder.Connect(source.get_output_port(), builder.AddSystem(Trivial()).u)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.01)
+    started = time.perf_counter()
+    simulator.AdvanceTo(0.01 * (ticks + 1))
+    per_tick = (time.perf_counter() - started) / ticks * 1e6
+    return {"name": "drake_python_floor", "per_tick_us": per_tick,
+            "wall_s_median": per_tick * 1e-6 * ticks}
+
+
 def case_comparison(scenario: str, cycles: int | None) -> dict:
     """The four-variant comparison with one worker and with one per core: wall times and the
     parallel speed-up."""
@@ -140,7 +172,7 @@ def case_opensim(osim: Path, duration_s: float) -> dict:
 def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> dict:
     """Every case; the OpenSim peer is skipped (and said so) when opensim is not installed."""
     hle = load_scenario("high_low_error")
-    cases = []
+    cases = [case_floor()]
     say("case hapc_high_low_error ...")
     duration = 10.0 if quick else None
     cases.append(case_scenario("hapc_high_low_error", hle, 1 if quick else 5, duration))
@@ -155,12 +187,12 @@ def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> di
     say("case opensim_peer ...")
     from hapc_drake.opensim_peer import PeerUnavailable
 
-    peer_duration = cases[0]["simulated_s"]
+    peer_duration = next(c for c in cases if c["name"] == "hapc_high_low_error")["simulated_s"]
     try:
         peer = case_opensim(osim, peer_duration)
         cases.append(peer)
-        ours = cases[0]["wall_s_median"]
-        cases[0]["vs_opensim"] = peer["wall_s_median"] / ours
+        ours = next(c for c in cases if c["name"] == "hapc_high_low_error")
+        ours["vs_opensim"] = peer["wall_s_median"] / ours["wall_s_median"]
     except PeerUnavailable as why:
         say(f"  skipped opensim_peer: {why}")
         cases.append({"name": "opensim_peer", "skipped": str(why)})

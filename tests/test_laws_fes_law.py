@@ -30,8 +30,8 @@ def test_only_one_muscle_of_pair_is_active():
     # the whole bank: joint error −0.05 (more extension wanted) on a flexor/extensor pair
     out = np.zeros(2)
     stimulate(np.array([-0.05]), np.array([0, 0]), np.array([1.0, -1.0]), np.ones(2),
-              np.ones(2), np.full(2, 3000.0), np.full(2, 100.0), np.full(2, 700.0),
-              np.full(2, 1000.0), out)
+              np.ones(2), np.array([0, 1]), np.full(2, 3000.0), np.full(2, 100.0),
+              np.full(2, 700.0), np.full(2, 1000.0), out)
     assert out[0] == 0.0 and out[1] == pytest.approx(100.0 + 3000.0 * 0.05)
 
 

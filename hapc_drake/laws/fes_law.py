@@ -31,13 +31,14 @@ def pulse_width(dq_bar: float, mu: float, gamma: float, K_f: float, u_thr: float
 
 @jit
 def stimulate(dq_f: np.ndarray, joint: np.ndarray, direction: np.ndarray, mu: np.ndarray,
-              gamma: np.ndarray, K_f: np.ndarray, u_thr: np.ndarray, u_sat: np.ndarray,
-              cap: np.ndarray, out: np.ndarray) -> None:
+              gamma: np.ndarray, gamma_index: np.ndarray, K_f: np.ndarray, u_thr: np.ndarray,
+              u_sat: np.ndarray, cap: np.ndarray, out: np.ndarray) -> None:
     """Pulse widths of all channels into `out`: each muscle gets its joint's dead-zoned error
-    signed by its direction (Δq̄_f), so one muscle of an antagonist pair is active."""
+    signed by its direction (Δq̄_f), so one muscle of an antagonist pair is active; muscle m
+    uses γ[gamma_index[m]] (the γ of its leg's current phase)."""
     for m in range(joint.shape[0]):
-        out[m] = pulse_width(direction[m] * dq_f[joint[m]], mu[m], gamma[m], K_f[m],
-                             u_thr[m], u_sat[m], cap[m])
+        out[m] = pulse_width(direction[m] * dq_f[joint[m]], mu[m], gamma[gamma_index[m]],
+                             K_f[m], u_thr[m], u_sat[m], cap[m])
 
 
 def fes_band_radius(r0: float, mu: np.ndarray) -> float:

@@ -105,12 +105,20 @@ def track_legs(q, anchors, x, y, dx, dy, inv_len_sq, segment_of, n, back, window
         progress[leg], segment[leg] = s, seg
 
 
+@jit
 def advance_anchor(anchor: int, segment: int, n: int) -> int:
     """The furthest segment reached: `segment` if it lies ahead of `anchor` (within half the
     path, modulo n), else `anchor` (also when there is no anchor yet, anchor < 0)."""
     if anchor < 0:
         return segment
     return segment if 0 < (segment - anchor) % n < n // 2 else anchor
+
+
+@jit
+def advance_anchors(anchors: np.ndarray, segments: np.ndarray, n: int) -> None:
+    """`advance_anchor` for every leg: anchors (float array) updated in place."""
+    for leg in range(anchors.shape[0]):
+        anchors[leg] = advance_anchor(int(anchors[leg]), int(segments[leg]), n)
 
 
 def closest_point(

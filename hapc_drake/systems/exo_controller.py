@@ -70,7 +70,7 @@ def exo_tick(err, phase_right, phase_left, r_fesb, r_db, fes_joints, c_cr, limit
     K, dq_e, sum_sq, count = tel[:8], tel[8:12], tel[20:28], tel[28:36]
     rate_memory = tel[38:46].reshape(2, 4)
     band = r_db + fes_joints * (r_fesb - r_db)
-    exo_torques(err, band, K[ACCUMULATOR_INDEX[phase_right, phase_left]], c_cr, limit, dt,
+    exo_torques(err, band, K, ACCUMULATOR_INDEX[phase_right, phase_left], c_cr, limit, dt,
                 alpha, rate_memory, dq_e, torque)
     accumulate(sum_sq, count, dq_e, phase_right, phase_left)
     if not enabled:

@@ -95,7 +95,7 @@ def fes_tick(err, phase_right, phase_left, r_db, enabled, joint, direction, gamm
     accumulate(sum_sq, count, dq_f, phase_right, phase_left)
     pw[:] = 0.0
     if enabled:
-        stimulate(dq_f, joint, direction, mu, gamma[gamma_index[phase_right, phase_left]],
+        stimulate(dq_f, joint, direction, mu, gamma, gamma_index[phase_right, phase_left],
                   K_f, u_thr, u_sat, cap, pw)
     muscle_states_step(tel[:k], adot, mu, pw, u_thr, u_sat, mu_min, t_fat, t_rec, rho, dt,
                        coef)

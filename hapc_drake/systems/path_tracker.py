@@ -4,7 +4,7 @@ progress of each leg (paper eq. 1; assistance acts orthogonally to the path)."""
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from hapc_drake.laws.path_projection import PathProjector, advance_anchor
+from hapc_drake.laws.path_projection import PathProjector, advance_anchors
 from hapc_drake.systems import layout as L
 
 
@@ -42,8 +42,6 @@ class PathTracker(LeafSystem):
 
     def _remember(self, context, discrete_state) -> None:
         log = discrete_state.get_mutable_vector(self._log).get_mutable_value()
-        anchors = log[L.SEGMENT].copy()
-        log[:] = self._out.Eval(context)
-        segment = log[L.SEGMENT]
-        for leg in range(L.N_LEGS):
-            segment[leg] = advance_anchor(int(anchors[leg]), int(segment[leg]), self._projector.n)
+        tracking = self._out.Eval(context)
+        log[:L.SEGMENT.start] = tracking[:L.SEGMENT.start]
+        advance_anchors(log[L.SEGMENT], tracking[L.SEGMENT], self._projector.n)
