@@ -193,7 +193,7 @@ def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> di
         cases.append(peer)
         ours = next(c for c in cases if c["name"] == "hapc_high_low_error")
         ours["vs_opensim"] = peer["wall_s_median"] / ours["wall_s_median"]
-    except PeerUnavailable as why:
+    except (PeerUnavailable, FileNotFoundError) as why:  # no opensim, or no model file
         say(f"  skipped opensim_peer: {why}")
         cases.append({"name": "opensim_peer", "skipped": str(why)})
     return {"machine": machine(), "quick": quick, "cases": cases}
