@@ -163,6 +163,15 @@ def cmd_scenarios(_: argparse.Namespace) -> int:
     return 0
 
 
+def _results_folder_arguments(parser: argparse.ArgumentParser, default: str) -> None:
+    """--out, --force and --quiet, shared by the commands that write a results folder."""
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"results folder (default: {default}); must be new or empty")
+    parser.add_argument("--force", action="store_true",
+                        help="if --out exists and is not empty, rename it aside and continue")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hapc", description="Hybrid adaptive path control (HAPC) of a patient, an "
@@ -174,14 +183,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "'high_low_error', or a path to a YAML file) and write ticks.csv, "
                          "cycles.csv, summary.json, scenario.yaml and PNG figures.")
     sim.add_argument("scenario", help="bundled scenario name or path to a scenario YAML file")
-    sim.add_argument("--out", type=Path, default=None,
-                     help="results folder (default: results/<scenario>-<date-time>); must be "
-                     "new or empty")
-    sim.add_argument("--force", action="store_true",
-                     help="if --out exists and is not empty, rename it aside and continue")
+    _results_folder_arguments(sim, "results/<scenario>-<date-time>")
     sim.add_argument("--duration", type=float, default=None,
                      help="simulate only this many seconds (default: all the human's cycles)")
-    sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(run=cmd_simulate)
     cmp = sub.add_parser("compare", help="run the scenario's controller variants side by side",
                          description="Run every variant the scenario lists (HAPC, HPC, EPC, "
@@ -189,13 +193,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "processes, and write DIR/<variant>/ (as hapc simulate), "
                          "comparison.csv/.json/.md and comparison.png (normalised to HAPC).")
     cmp.add_argument("scenario", help="bundled scenario name or path (must list `variants`)")
-    cmp.add_argument("--out", type=Path, default=None,
-                     help="results folder (default: results/<scenario>-compare-<date-time>)")
+    _results_folder_arguments(cmp, "results/<scenario>-compare-<date-time>")
     cmp.add_argument("--jobs", type=int, default=None,
                      help="worker processes (default: one per core)")
-    cmp.add_argument("--force", action="store_true",
-                     help="if --out exists and is not empty, rename it aside and continue")
-    cmp.add_argument("--quiet", action="store_true", help="no progress line")
     cmp.set_defaults(run=cmd_compare)
     bench = sub.add_parser("bench", help="speed benchmarks (and the OpenSim peer)",
                            description="Time the 64-cycle HAPC scenario (with its deviation "
