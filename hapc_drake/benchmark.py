@@ -134,6 +134,32 @@ def case_floor(ticks: int = 2000) -> dict:
             "wall_s_median": per_tick * 1e-6 * ticks}
 
 
+def _busy_loop(iterations: int) -> float:
+    """CPU-bound pure Python work (for the machine's own parallel speed-up)."""
+    total = 0
+    for i in range(iterations):
+        total += i * i
+    return float(total)
+
+
+def case_parallel_floor(iterations: int) -> dict:
+    """Calibration: the speed-up this machine itself gives for two independent CPU-bound
+    loops in two processes — the ceiling for any parallel run here."""
+    import multiprocessing
+
+    started = time.perf_counter()
+    for _ in range(2):
+        _busy_loop(iterations)
+    serial = time.perf_counter() - started
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(_busy_loop, [1, 1])  # start the workers before timing
+        started = time.perf_counter()
+        pool.map(_busy_loop, [iterations, iterations])
+        parallel = time.perf_counter() - started
+    return {"name": "parallel_floor", "wall_s_median": parallel, "wall_s_serial": serial,
+            "jobs": 2, "speedup": serial / parallel}
+
+
 def case_comparison(scenario: str, cycles: int | None) -> dict:
     """The four-variant comparison with one worker and with one per core: wall times and the
     parallel speed-up."""
@@ -183,6 +209,7 @@ def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> di
     say("case controller_tick ...")
     cases.append(case_controller_tick(hle, 10.0 if quick else 60.0))
     say("case comparison_parallel ...")
+    cases.append(case_parallel_floor(10_000_000 if quick else 60_000_000))
     cases.append(case_comparison("controller_comparison", 3 if quick else None))
     say("case opensim_peer ...")
     from hapc_drake.opensim_peer import PeerUnavailable
