@@ -6,12 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.tree import MultibodyForces
-from pydrake.systems.framework import DiagramBuilder
 
 from hapc_drake.laws.jit import jit
-from hapc_drake.plant import add_leg_plant, joint_index_maps
+from hapc_drake.plant import joint_index_maps, model_for_computations
 from hapc_drake.reference_path import ReferencePath
-from hapc_drake.scenario import Behaviour, HumanConfig, PlantConfig
+from hapc_drake.scenario import Behaviour, HumanConfig
 from hapc_drake.subject import Subject
 
 GRID = 200  # samples of one cycle in the precomputed tables
@@ -103,9 +102,7 @@ def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject) ->
     dev_d2 = (np.roll(dev, -1, 0) - 2 * dev + np.roll(dev, 1, 0)) / step**2
     q, dq, ddq = base[0] + dev, base[1] + dev_d1, base[2] + dev_d2
 
-    builder = DiagramBuilder()
-    plant = add_leg_plant(builder, subject, PlantConfig())
-    context = plant.CreateDefaultContext()
+    plant, context = model_for_computations(subject)
     q_index, v_index = joint_index_maps(plant)
     forces = MultibodyForces(plant)
     G, H = np.zeros_like(q), np.zeros_like(q)

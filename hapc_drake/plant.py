@@ -80,16 +80,22 @@ def joint_limits(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=8)
-def _joint_inertias(mass_kg: float, height_m: float) -> tuple[float, ...]:
+def _model(mass_kg: float, height_m: float):
     builder = DiagramBuilder()
     plant = add_leg_plant(builder, Subject(mass_kg=mass_kg, height_m=height_m), PlantConfig())
-    context = plant.CreateDefaultContext()
-    _, v_index = joint_index_maps(plant)
-    M = plant.CalcMassMatrix(context)
-    return tuple(float(M[i, i]) for i in v_index)
+    return plant, plant.CreateDefaultContext()
+
+
+def model_for_computations(subject: Subject):
+    """A (plant, context) of the subject's leg + exo model for computations (mass matrix,
+    inverse dynamics), built once per body size; callers set the state they need."""
+    return _model(subject.mass_kg, subject.height_m)
 
 
 def joint_inertias(subject: Subject) -> np.ndarray:
     """Inertia (kg·m²) each joint moves with the leg straight: the mass matrix diagonal of the
     subject's leg + exo model, used to set the exoskeleton's critical damping."""
-    return np.array(_joint_inertias(subject.mass_kg, subject.height_m))
+    plant, context = model_for_computations(subject)
+    plant.SetPositionsAndVelocities(context, np.zeros(plant.num_multibody_states()))
+    _, v_index = joint_index_maps(plant)
+    return np.diag(plant.CalcMassMatrix(context))[v_index].copy()
