@@ -12,6 +12,8 @@ from pathlib import Path
 
 from hapc_drake.scenario import LoadedScenario, load_scenario
 
+SIMULATION_SHARE = 0.9  # of a variant's progress; writing its tables and figures is the rest
+
 
 def variant_scenario(loaded: LoadedScenario, variant: str) -> LoadedScenario:
     """The same scenario with another controller variant."""
@@ -30,14 +32,15 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None) -> dict:
 
     loaded = variant_scenario(load_scenario(scenario), variant)
 
-    def report(fraction: float, _elapsed: float) -> None:
+    def report(fraction: float, _elapsed: float = 0.0) -> None:
         if progress is not None:
             progress.put((variant, fraction))
 
-    log = simulate(loaded, on_progress=report)
+    log = simulate(loaded, on_progress=lambda f, e: report(SIMULATION_SHARE * f))
     out.mkdir(parents=True, exist_ok=False)
     summary = write_results(out, loaded, log)
     write_figures(out, align(log, len(loaded.scenario.channels)), loaded)
+    report(1.0)
     return summary
 
 
