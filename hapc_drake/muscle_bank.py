@@ -67,17 +67,11 @@ def muscle_states_step(a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_wi
 
 
 class MuscleStateModel:
-    """Advances [a, ȧ, μ] of every channel by one period for a held pulse width."""
+    """The per-channel constants `muscle_states_step` needs for a period dt: the frequency
+    factor ρ and the activation step coefficients (the bank holds the rest)."""
 
     def __init__(self, bank: MuscleBank, dt: float, stim_frequency_hz: float):
         self.bank = bank
         self.dt = dt
         self.rho = np.atleast_1d(frequency_factor(stim_frequency_hz, bank.beta))
         self.coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef
-
-    def step(self, a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray
-             ) -> None:
-        """Advance a, ȧ, μ (arrays, updated in place) by dt with `pulse_width` (µs) held."""
-        b = self.bank
-        muscle_states_step(a, adot, mu, pulse_width, b.u_thr, b.u_sat, b.mu_min, b.t_fat,
-                           b.t_rec, self.rho, self.dt, self.coef)
