@@ -13,7 +13,7 @@ from hapc_drake.identification.model import (
     simulate,
     theta_from,
 )
-from hapc_drake.muscle_bank import MuscleBank, MuscleStateModel
+from hapc_drake.muscle_bank import MuscleBank, MuscleStateModel, muscle_states_step
 from hapc_drake.subject import MuscleParams
 
 HAMSTRING = MuscleParams(joint="knee", direction="flexor", model_muscle="bifemsh",
@@ -32,11 +32,13 @@ def test_force_is_f_max_a_mu_of_the_muscle_bank_step(muscle):
     dt, f_max, offset = 0.01, 350.0, 7.5
     pw = pulses(dt)
     out = simulate(theta_from(muscle, f_max, offset), pw, dt, 25.0)
-    bank = MuscleStateModel(MuscleBank.from_params(["quadriceps_r"], [muscle]), dt, 25.0)
+    model = MuscleStateModel(MuscleBank.from_params(["quadriceps_r"], [muscle]), dt, 25.0)
+    b = model.bank
     a, adot, mu = np.zeros(1), np.zeros(1), np.ones(1)
     for k in range(len(pw)):
         assert out.activation[k] == a[0] and out.fitness[k] == mu[0]
-        bank.step(a, adot, mu, pw[k:k + 1])
+        muscle_states_step(a, adot, mu, pw[k:k + 1], b.u_thr, b.u_sat, b.mu_min, b.t_fat,
+                           b.t_rec, model.rho, model.dt, model.coef)
     assert np.allclose(out.force_n, offset + f_max * out.activation * out.fitness)
     assert out.force_n[:50].tolist() == [offset] * 50            # rested, unstimulated
     assert out.fitness.min() < 0.8 and out.activation.max() == pytest.approx(1.0, abs=1e-3)
