@@ -1,0 +1,1 @@
+"""Device clients: one per device, speaking its codec over a transport; no Drake."""

@@ -1,0 +1,1 @@
+"""Protocol-faithful emulators of the rig devices (tests and `hapc rig --emulate`)."""

@@ -1,0 +1,1 @@
+"""Byte streams and CAN buses the device clients talk over (real ports and test stand-ins)."""
