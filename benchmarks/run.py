@@ -5,7 +5,7 @@
 
 import sys
 
-from hapc_drake.cli import main
+from hapc_drake.cli.main import main
 
 if __name__ == "__main__":
     sys.exit(main(["bench", *sys.argv[1:]]))

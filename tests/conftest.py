@@ -2,7 +2,7 @@
 
 import pytest
 
-from hapc_drake.scenario import load_scenario
+from hapc_drake.config.scenario import load_scenario
 
 
 @pytest.fixture(scope="session")

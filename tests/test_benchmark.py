@@ -4,9 +4,9 @@ import sys
 
 import pytest
 
-from hapc_drake import opensim_peer
-from hapc_drake.benchmark import case_controller_tick, case_scenario, table
-from hapc_drake.scenario import load_scenario
+from hapc_drake.bench import opensim_peer
+from hapc_drake.bench.suite import case_controller_tick, case_scenario, table
+from hapc_drake.config.scenario import load_scenario
 
 
 def test_scenario_and_tick_cases_run_and_report():

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from hapc_drake.cli import _prepare_out, main
-from hapc_drake.data_files import scenarios_dir
-from hapc_drake.scenario import load_scenario
+from hapc_drake.cli.common import prepare_out
+from hapc_drake.cli.main import main
+from hapc_drake.config.data_files import scenarios_dir
+from hapc_drake.config.scenario import load_scenario
 
 BUNDLED_SCENARIO = scenarios_dir() / "high_low_error.yaml"
 SHORT = ["--duration", "0.3", "--quiet"]
@@ -84,7 +85,7 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys):
 def test_prepare_out_with_force_renames_the_old_folder_aside(tmp_path, capsys):
     out = tmp_path / "results"
     before = make_old_results(out)
-    assert _prepare_out(out, "high_low_error", force=True) == out
+    assert prepare_out(out, "high_low_error", force=True) == out
     assert out.is_dir() and not any(out.iterdir())
     (aside,) = [p for p in tmp_path.iterdir() if p != out]
     assert aside.name.startswith("results.old-")
@@ -99,7 +100,7 @@ def test_prepare_out_with_force_twice_in_a_row_keeps_both_old_folders(tmp_path):
     for i in range(3):
         out.mkdir(exist_ok=True)
         (out / "run.txt").write_text(f"run {i}\n")
-        _prepare_out(out, "high_low_error", force=True)
+        prepare_out(out, "high_low_error", force=True)
     asides = sorted(p for p in tmp_path.iterdir() if p != out)
     assert len(asides) == 3
     assert sorted((p / "run.txt").read_text() for p in asides) == ["run 0\n", "run 1\n",
@@ -108,8 +109,8 @@ def test_prepare_out_with_force_twice_in_a_row_keeps_both_old_folders(tmp_path):
 
 def test_prepare_out_accepts_a_new_or_empty_folder(tmp_path):
     new = tmp_path / "a" / "b"
-    assert _prepare_out(new, "x", force=False) == new and new.is_dir()
-    assert _prepare_out(new, "x", force=False) == new  # empty: fine without --force
+    assert prepare_out(new, "x", force=False) == new and new.is_dir()
+    assert prepare_out(new, "x", force=False) == new  # empty: fine without --force
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
 
 
@@ -158,14 +159,14 @@ def test_non_positive_duration_is_refused(tmp_path, capsys, duration):
 @pytest.fixture(scope="module")
 def short_run():
     """The bundled scenario simulated for 0.3 s (shared: building the diagram takes time)."""
-    from hapc_drake.simulate import simulate
+    from hapc_drake.sim.simulate import simulate
 
     loaded = load_scenario("high_low_error")
     return loaded, simulate(loaded, duration_s=0.3)
 
 
 def test_results_tables_and_resolved_files(short_run, tmp_path):
-    from hapc_drake.results import write_results
+    from hapc_drake.results.tables import write_results
 
     loaded, log = short_run
     out = tmp_path / "run"
@@ -188,8 +189,8 @@ def test_results_tables_and_resolved_files(short_run, tmp_path):
 
 
 def test_results_folder_reruns_on_its_own(short_run, tmp_path):
-    from hapc_drake.results import write_results
-    from hapc_drake.simulate import simulate
+    from hapc_drake.results.tables import write_results
+    from hapc_drake.sim.simulate import simulate
 
     loaded, log = short_run
     first = tmp_path / "first"
@@ -246,8 +247,8 @@ def check_tables(out: Path, seconds: float = 0.3) -> None:
 
 
 def test_fig3_of_a_run_without_a_completed_cycle(short_run, tmp_path):
-    from hapc_drake.plots import figure_fig3
-    from hapc_drake.results import align
+    from hapc_drake.results.plots import figure_fig3
+    from hapc_drake.results.tables import align
 
     loaded, log = short_run
     figure_fig3(align(log, len(loaded.scenario.channels)), loaded, tmp_path / "fig3.png")
@@ -255,11 +256,11 @@ def test_fig3_of_a_run_without_a_completed_cycle(short_run, tmp_path):
 
 
 def test_path_and_joint_figures(short_run, tmp_path):
-    from hapc_drake.plots import figure_path
-    from hapc_drake.results import align
+    from hapc_drake.results.plots import figure_path
+    from hapc_drake.results.tables import align
 
     loaded, log = short_run
-    from hapc_drake.plots import figure_joints
+    from hapc_drake.results.plots import figure_joints
 
     ticks = align(log, len(loaded.scenario.channels))
     figure_path(ticks, loaded, tmp_path / "path.png")

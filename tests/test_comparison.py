@@ -6,13 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from hapc_drake.cli import main
-from hapc_drake.compare import run_variants, variant_scenario
-from hapc_drake.comparison import hpc_to_hapc_changes, joint_muscles, normalised_table
-from hapc_drake.data_files import scenarios_dir
-from hapc_drake.results import align
-from hapc_drake.scenario import JOINT_NAMES, load_scenario
-from hapc_drake.simulate import simulate
+from hapc_drake.cli.main import main
+from hapc_drake.comparison.runner import run_variants, variant_scenario
+from hapc_drake.comparison.tables import hpc_to_hapc_changes, joint_muscles, normalised_table
+from hapc_drake.config.data_files import scenarios_dir
+from hapc_drake.config.scenario import load_scenario
+from hapc_drake.ports import JOINT_NAMES
+from hapc_drake.results.tables import align
+from hapc_drake.sim.simulate import simulate
 
 
 def short_scenario(tmp_path, cycles: int = 3, variants: str = "[HAPC, HPC, EPC, FPC]"):

@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from hapc_drake.data_files import models_dir, scenarios_dir
-from hapc_drake.scenario import ControllerConfig, Scenario, load_scenario
-from hapc_drake.subject import MuscleParams, Subject, load_subject
-from hapc_drake.typed_yaml import ConfigError
+from hapc_drake.config.data_files import models_dir, scenarios_dir
+from hapc_drake.config.scenario import ControllerConfig, Scenario, load_scenario
+from hapc_drake.config.subject import MuscleParams, Subject, load_subject
+from hapc_drake.config.typed_yaml import ConfigError
 
 BUNDLED_SCENARIO = scenarios_dir() / "high_low_error.yaml"
 PILOT = models_dir() / "subjects" / "pilot.yaml"

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from hapc_drake.data_files import scenarios_dir
-from hapc_drake.plots import write_figures
-from hapc_drake.results import align, write_results
-from hapc_drake.scenario import load_scenario
-from hapc_drake.simulate import simulate
+from hapc_drake.config.data_files import scenarios_dir
+from hapc_drake.config.scenario import load_scenario
+from hapc_drake.results.plots import write_figures
+from hapc_drake.results.tables import align, write_results
+from hapc_drake.sim.simulate import simulate
 
 PHI, K0 = 0.95, 340.0
 CYCLES = 6  # per behaviour

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hapc_drake.results import align
-from hapc_drake.scenario import load_scenario
-from hapc_drake.simulate import simulate
+from hapc_drake.config.scenario import load_scenario
+from hapc_drake.results.tables import align
+from hapc_drake.sim.simulate import simulate
 
 K0 = 340.0
 

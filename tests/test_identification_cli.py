@@ -6,9 +6,9 @@ import shutil
 
 import pytest
 
-from hapc_drake.cli import main
-from hapc_drake.data_files import models_dir, scenarios_dir
-from hapc_drake.subject import load_subject
+from hapc_drake.cli.main import main
+from hapc_drake.config.data_files import models_dir, scenarios_dir
+from hapc_drake.config.subject import load_subject
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PILOT = models_dir() / "subjects" / "pilot.yaml"

@@ -6,12 +6,12 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
+from hapc_drake.config.subject import MuscleParams
 from hapc_drake.identification.fit import fit_recording
 from hapc_drake.identification.model import fatigue_equivalent
 from hapc_drake.identification.protocol import make_schedule
 from hapc_drake.identification.recording import RecordingError
 from hapc_drake.identification.synthetic import QUICK_SPEC, synthetic_recording
-from hapc_drake.subject import MuscleParams
 
 QUADRICEPS_R = MuscleParams(u_thr_us=100, u_sat_us=700, t_fat_s=57.01, t_rec_s=59.87,
                             t_rise_s=0.2071, t_fall_s=0.1370, t_e_s=0.0, mu_min=0.07,

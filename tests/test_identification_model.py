@@ -6,6 +6,8 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
+from hapc_drake.config.muscle_bank import MuscleBank
+from hapc_drake.config.subject import MuscleParams
 from hapc_drake.identification.model import (
     NAMES,
     fatigue_equivalent,
@@ -13,8 +15,7 @@ from hapc_drake.identification.model import (
     simulate,
     theta_from,
 )
-from hapc_drake.muscle_bank import MuscleBank, MuscleStateModel, muscle_states_step
-from hapc_drake.subject import MuscleParams
+from hapc_drake.laws.muscle_states import MuscleStateModel, muscle_states_step
 
 HAMSTRING = MuscleParams(joint="knee", direction="flexor", model_muscle="bifemsh",
                          u_thr_us=250, u_sat_us=600, t_fat_s=64.34, t_rec_s=65.27,

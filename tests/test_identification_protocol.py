@@ -5,7 +5,7 @@ import csv
 import numpy as np
 import pytest
 
-from hapc_drake.cli import main
+from hapc_drake.cli.main import main
 from hapc_drake.identification.protocol import ProtocolSpec, make_schedule
 from hapc_drake.identification.recording import find_segments, read_recording
 

@@ -6,7 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hapc_drake.cli import main
+from hapc_drake.cli.main import main
+from hapc_drake.config.subject import MuscleParams
+from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.identification.preprocess import prepare
 from hapc_drake.identification.protocol import ProtocolSpec, make_schedule
 from hapc_drake.identification.recording import (
@@ -17,8 +19,6 @@ from hapc_drake.identification.recording import (
     write_recording,
 )
 from hapc_drake.identification.synthetic import QUICK_SPEC, synthetic_recording
-from hapc_drake.subject import MuscleParams
-from hapc_drake.typed_yaml import ConfigError
 
 
 @pytest.fixture(scope="module")

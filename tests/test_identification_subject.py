@@ -6,10 +6,10 @@ import shutil
 
 import pytest
 
-from hapc_drake.data_files import models_dir
+from hapc_drake.config.data_files import models_dir
+from hapc_drake.config.subject import MuscleParams, load_subject
+from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.identification.subject_update import base_entry, rounded, update_subject
-from hapc_drake.subject import MuscleParams, load_subject
-from hapc_drake.typed_yaml import ConfigError
 
 PILOT = models_dir() / "subjects" / "pilot.yaml"
 FITTED = dict(u_thr_us=112.34, u_sat_us=687.66, t_fat_s=55.5555, t_rec_s=61.2345,

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hapc_drake.data_files import models_dir
-from hapc_drake.muscle_geometry import load_geometry
-from hapc_drake.reference_path import default_path
+from hapc_drake.config.data_files import models_dir
+from hapc_drake.controller.reference_path import default_path
+from hapc_drake.sim.muscle_geometry import load_geometry
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT.parent / "shared" / "reference"

@@ -8,23 +8,23 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from hapc_drake.controller import make_controller
-from hapc_drake.human_behaviour import cycle_schedule, intent_table
-from hapc_drake.muscle_bank import MuscleBank
-from hapc_drake.muscle_geometry import load_geometry, torque_tables
-from hapc_drake.plant import (
+from hapc_drake.body.plant import (
     REFERENCE_MASS_KG,
     add_leg_plant,
     joint_index_maps,
     joint_limits,
     scaled_model_sdf,
 )
-from hapc_drake.reference_path import default_path
-from hapc_drake.scenario import PlantConfig
+from hapc_drake.config.muscle_bank import MuscleBank
+from hapc_drake.config.scenario import PlantConfig
+from hapc_drake.config.subject import Subject
+from hapc_drake.controller import make_controller
+from hapc_drake.controller.reference_path import default_path
+from hapc_drake.sim.fes_muscles import FesMuscles
+from hapc_drake.sim.human import Human
+from hapc_drake.sim.human_behaviour import cycle_schedule, intent_table
+from hapc_drake.sim.muscle_geometry import load_geometry, torque_tables
 from hapc_drake.station import make_station
-from hapc_drake.subject import Subject
-from hapc_drake.systems.fes_muscles import FesMuscles
-from hapc_drake.systems.human import Human
 
 DT = 0.01
 STRENGTH = np.array([100.0, 60.0, 100.0, 60.0])  # the bundled scenario, [hip, knee] per leg

@@ -5,25 +5,25 @@ import numpy as np
 import pytest
 from conftest import tick
 
+from hapc_drake.agents.band_adapter import BandAdapter
+from hapc_drake.agents.exo_controller import EXO_TELEMETRY, ExoController
+from hapc_drake.agents.fes_controller import FesController
+from hapc_drake.agents.gait_fsm import GAIT, GaitFSM
+from hapc_drake.agents.path_tracker import TRACKING, PathTracker
 from hapc_drake.controller import controller_bank
+from hapc_drake.controller.reference_path import default_path
 from hapc_drake.laws.fes_law import fes_gain
-from hapc_drake.reference_path import default_path
-from hapc_drake.systems import layout as L
-from hapc_drake.systems.band_adapter import BandAdapter
-from hapc_drake.systems.exo_controller import ExoController
-from hapc_drake.systems.fes_controller import FesController
-from hapc_drake.systems.gait_fsm import GaitFSM
-from hapc_drake.systems.path_tracker import PathTracker
 
 DT = 0.01
 R_DB, R0 = np.deg2rad(2.0), np.deg2rad(6.0)
 
 
 def tracking_vector(err=(0, 0, 0, 0), s=(0.1, 0.6)) -> np.ndarray:
-    y = np.zeros(L.TRACKING_SIZE)
-    y[L.ERR] = err
-    y[L.PROGRESS] = s
-    return y
+    return TRACKING.pack(err=err, progress=s)
+
+
+def gait_vector(phase=(0, 0), cycle=(0, 0)) -> np.ndarray:
+    return GAIT.pack(phase=phase, cycle=cycle)
 
 
 def test_path_tracker_projects_onto_segment_interior_and_keeps_progress():
@@ -37,18 +37,19 @@ def test_path_tracker_projects_onto_segment_interior_and_keeps_progress():
     q = np.concatenate([mid + np.deg2rad(1.0) * normal, points[70]])
     tracker.get_input_port(0).FixValue(context, q)
     y = tracker.get_output_port(0).Eval(context)
-    np.testing.assert_allclose(y[L.REF][:2], mid, atol=1e-12)
-    np.testing.assert_allclose(y[L.ERR][:2], -np.deg2rad(1.0) * normal, atol=1e-12)
-    assert y[L.PROGRESS][0] == pytest.approx(30.5 / 100)
-    assert y[L.PROGRESS][1] == pytest.approx(0.70)
+    np.testing.assert_allclose(y[TRACKING.ref][:2], mid, atol=1e-12)
+    np.testing.assert_allclose(y[TRACKING.err][:2], -np.deg2rad(1.0) * normal, atol=1e-12)
+    assert y[TRACKING.progress][0] == pytest.approx(30.5 / 100)
+    assert y[TRACKING.progress][1] == pytest.approx(0.70)
     tick(tracker, context)
-    np.testing.assert_array_equal(tracker.GetOutputPort("tracking.log").Eval(context)[:10],
-                                  y[:10])
+    measured = slice(TRACKING.ref.start, TRACKING.progress.stop)
+    np.testing.assert_array_equal(tracker.GetOutputPort("tracking.log").Eval(context)[measured],
+                                  y[measured])
     # moving the leg back 10 segments: the reference stays within `back` of the anchor
     q[:2] = points[20]
     tracker.get_input_port(0).FixValue(context, q)
     y = tracker.get_output_port(0).Eval(context)
-    assert y[L.PROGRESS][0] >= 0.28 - 1e-12
+    assert y[TRACKING.progress][0] >= 0.28 - 1e-12
 
 
 def test_gait_fsm_phase_and_cycle_with_hysteresis():
@@ -62,14 +63,14 @@ def test_gait_fsm_phase_and_cycle_with_hysteresis():
         return gait.Eval(context)
 
     assert list(step(0.10)) == [0, 0, 0, 0]  # stance, no cycle yet
-    assert list(step(0.65)[:1]) == [1]  # swing past the stance fraction
+    assert step(0.65)[GAIT.phase][0] == 1  # swing past the stance fraction
     step(0.95)
-    assert step(0.02)[2] == 1  # wrap: right cycle ends
-    assert step(0.97)[2] == 1  # jitter back across the seam does not count ...
-    assert step(0.03)[2] == 1  # ... until the leg has passed mid-cycle again
+    assert step(0.02)[GAIT.cycle][0] == 1  # wrap: right cycle ends
+    assert step(0.97)[GAIT.cycle][0] == 1  # jitter back across the seam does not count ...
+    assert step(0.03)[GAIT.cycle][0] == 1  # ... until the leg has passed mid-cycle again
     step(0.5)
     step(0.9)
-    assert step(0.05)[2] == 2
+    assert step(0.05)[GAIT.cycle][0] == 2
 
 
 @pytest.fixture
@@ -87,7 +88,7 @@ def test_fes_controller_law_by_hand(bank):
     fes, context = make_fes(bank)
     err = np.deg2rad([0.0, 5.0, 0.0, 0.0])  # right knee wants 5° more flexion, stance
     fes.GetInputPort("tracking").FixValue(context, tracking_vector(err))
-    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    fes.GetInputPort("gait").FixValue(context, gait_vector())
     tick(fes, context)
     pw = fes.GetOutputPort("fes.pulse_width").Eval(context)
     ch = list(bank.channels)
@@ -98,7 +99,7 @@ def test_fes_controller_law_by_hand(bank):
     assert np.count_nonzero(pw) == 1
     # its estimated activation after one tick (T_e = 0.06: two poles) is between 0 and the
     # first-order value, and the estimated fitness starts falling only from the next tick
-    a = fes.GetOutputPort("telemetry").Eval(context)[ham]
+    a = fes.GetOutputPort("telemetry").Eval(context)[fes.telemetry_layout.activation][ham]
     e = (pw[ham] - 250.0) / 350.0
     assert 0.0 < a < e * (1 - np.exp(-DT / 0.2440))
     assert fes.GetOutputPort("fitness").Eval(context)[ham] == 1.0
@@ -109,17 +110,17 @@ def test_fes_gamma_ilc_after_a_cycle(bank):
     k = bank.size
     err = np.deg2rad([0.0, 4.0, 0.0, 0.0])  # Δq_f = 2° = r_db: normalised rms 1 ... in stance
     fes.GetInputPort("tracking").FixValue(context, tracking_vector(err))
-    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    fes.GetInputPort("gait").FixValue(context, gait_vector())
     for _ in range(30):
         tick(fes, context)
     fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.zeros(4)))
-    fes.GetInputPort("gait").FixValue(context, np.array([1, 0, 0, 0]))  # swing, error 0
+    fes.GetInputPort("gait").FixValue(context, gait_vector(phase=(1, 0)))  # swing, error 0
     for _ in range(20):
         tick(fes, context)
-    fes.GetInputPort("gait").FixValue(context, np.array([0, 0, 1, 0]))  # right cycle ends
+    fes.GetInputPort("gait").FixValue(context, gait_vector(cycle=(1, 0)))  # right cycle ends
     tick(fes, context)
     tel = fes.GetOutputPort("telemetry").Eval(context)
-    gamma_st, gamma_sw = tel[k:2 * k], tel[2 * k:3 * k]
+    gamma_st, gamma_sw = tel[fes.telemetry_layout.gamma].reshape(2, k)
     ch = list(bank.channels)
     for name in ("hamstrings_r", "quadriceps_r"):  # both knee muscles learn from the knee
         m = ch.index(name)
@@ -131,24 +132,24 @@ def test_fes_gamma_ilc_after_a_cycle(bank):
     for name in ("hamstrings_l", "hip_flexor_l"):  # the left leg's cycle did not end
         m = ch.index(name)
         assert gamma_st[m] == 1.0 and gamma_sw[m] == 1.0
-    rms = tel[3 * k + 4:]
+    rms = tel[fes.telemetry_layout.rms]
     assert rms[1] == pytest.approx(1.0) and rms[4 + 1] == 0.0
 
 
 def test_fes_disabled_and_non_adaptive(bank):
     fes, context = make_fes(bank, enabled=False)
     fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.deg2rad([9, 9, -9, -9])))
-    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    fes.GetInputPort("gait").FixValue(context, gait_vector())
     tick(fes, context)
     assert not fes.GetOutputPort("fes.pulse_width").Eval(context).any()
     fes, context = make_fes(bank, adaptive=False)
     fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.zeros(4)))
-    fes.GetInputPort("gait").FixValue(context, np.zeros(4))
+    fes.GetInputPort("gait").FixValue(context, gait_vector())
     tick(fes, context)
-    fes.GetInputPort("gait").FixValue(context, np.array([0, 0, 1, 1]))
+    fes.GetInputPort("gait").FixValue(context, gait_vector(cycle=(1, 1)))
     tick(fes, context)
-    k = bank.size
-    np.testing.assert_array_equal(fes.GetOutputPort("telemetry").Eval(context)[k:3 * k], 1.0)
+    gamma = fes.GetOutputPort("telemetry").Eval(context)[fes.telemetry_layout.gamma]
+    np.testing.assert_array_equal(gamma, 1.0)
 
 
 def make_exo(**kwargs):
@@ -162,7 +163,7 @@ def test_exo_pd_outside_band_by_hand():
     exo, context = make_exo()
     err = np.deg2rad([8.0, 1.0, 8.0, 1.0])
     exo.GetInputPort("tracking").FixValue(context, tracking_vector(err))
-    exo.GetInputPort("gait").FixValue(context, np.zeros(4))
+    exo.GetInputPort("gait").FixValue(context, gait_vector())
     exo.GetInputPort("r_fesb").FixValue(context, [R0])
     tick(exo, context)
     tau = exo.GetOutputPort("exo.torque").Eval(context)
@@ -184,21 +185,21 @@ def test_exo_pd_outside_band_by_hand():
 def test_exo_stiffness_ilc_and_variants():
     exo, context = make_exo()
     exo.GetInputPort("r_fesb").FixValue(context, [R0])
-    exo.GetInputPort("gait").FixValue(context, np.zeros(4))
+    exo.GetInputPort("gait").FixValue(context, gait_vector())
     exo.GetInputPort("tracking").FixValue(
         context, tracking_vector(np.deg2rad([7.0, 0.0, 0.0, 0.0])))  # Δq_e = 1° = r_db/2
     for _ in range(40):
         tick(exo, context)
-    exo.GetInputPort("gait").FixValue(context, np.array([0, 0, 1, 0]))
+    exo.GetInputPort("gait").FixValue(context, gait_vector(cycle=(1, 0)))
     tick(exo, context)
-    K = exo.GetOutputPort("telemetry").Eval(context)[:8]
+    K = exo.GetOutputPort("telemetry").Eval(context)[EXO_TELEMETRY.stiffness]
     assert K[0] == pytest.approx(0.95 * 340 + 0.05 * 340 * 0.5)  # right hip stance
     assert K[4] == 340.0  # right hip swing had no samples: unchanged
     assert K[1] == pytest.approx(0.95 * 340)  # right knee stance: zero error
     assert K[2] == 340.0  # left leg: no cycle ended
     exo, context = make_exo(enabled=False)
     exo.GetInputPort("r_fesb").FixValue(context, [R0])
-    exo.GetInputPort("gait").FixValue(context, np.zeros(4))
+    exo.GetInputPort("gait").FixValue(context, gait_vector())
     exo.GetInputPort("tracking").FixValue(context, tracking_vector(np.deg2rad([20] * 4)))
     tick(exo, context)
     assert not exo.GetOutputPort("exo.torque").Eval(context).any()

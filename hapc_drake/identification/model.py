@@ -9,11 +9,11 @@ import dataclasses as dc
 
 import numpy as np
 
+from hapc_drake.config.subject import MuscleParams
 from hapc_drake.laws.activation import ActivationModel
 from hapc_drake.laws.fatigue import frequency_factor
 from hapc_drake.laws.jit import jit
-from hapc_drake.muscle_bank import muscle_states_step
-from hapc_drake.subject import MuscleParams
+from hapc_drake.laws.muscle_states import muscle_states_step
 
 # The fitted vector, in this order; units in the names (N, µs, s; μ_min and β dimensionless).
 NAMES = ("f_max_n", "offset_n", "u_thr_us", "u_sat_us", "t_rise_s", "t_fall_s", "t_e_s",

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hapc_drake.typed_yaml import ConfigError
+from hapc_drake.config.typed_yaml import ConfigError
 
 COLUMNS = {"time": "s", "pulse_width": "µs", "force": "N"}
 MAX_GAP_S = 0.1          # samples at most this far apart (≥ 10 Hz): the stimulation is known

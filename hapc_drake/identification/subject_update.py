@@ -14,11 +14,11 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from hapc_drake.data_files import models_dir
+from hapc_drake.config.data_files import models_dir
+from hapc_drake.config.subject import SIDES, MuscleParams, Subject, channel_group, load_subject
+from hapc_drake.config.subject import validate_subject as _validate_subject
+from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.identification.model import MUSCLE_FIELDS
-from hapc_drake.subject import SIDES, MuscleParams, Subject, channel_group, load_subject
-from hapc_drake.subject import validate_subject as _validate_subject
-from hapc_drake.typed_yaml import ConfigError
 
 # Mapping of a new channel to the multibody model (and our recruitment assumption, README).
 GROUPS = {

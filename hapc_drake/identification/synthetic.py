@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from hapc_drake.config.subject import MuscleParams
 from hapc_drake.identification.model import simulate, theta_from
 from hapc_drake.identification.protocol import ProtocolSpec, Schedule, make_schedule
 from hapc_drake.identification.recording import Recording, RecordingError
-from hapc_drake.subject import MuscleParams
 
 
 def synthetic_recording(muscle: MuscleParams, f_max_n: float = 400.0, noise_n: float = 5.0,

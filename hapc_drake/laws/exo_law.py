@@ -27,18 +27,18 @@ def pd_torque(K: float, c_cr: float, dq: float, dq_rate: float, limit: float) ->
 
 @jit
 def exo_torques(err: np.ndarray, band: np.ndarray, K: np.ndarray, K_index: np.ndarray,
-                c_cr: np.ndarray, limit: float, dt: float, alpha: float, memory: np.ndarray,
-                dq_out: np.ndarray, tau_out: np.ndarray) -> None:
+                c_cr: np.ndarray, limit: float, dt: float, alpha: float, dq_prev: np.ndarray,
+                rate: np.ndarray, dq_out: np.ndarray, tau_out: np.ndarray) -> None:
     """Per joint j: Δq_e = dead-zone(ε, band) and τ = PD on Δq_e with stiffness K[K_index[j]]
     (the joint's current phase; paper eqs. 14–15).
 
     Δq̇_e is the backward difference of Δq_e over one tick, low-passed (first order, factor
-    alpha), as a sampled controller on the rig computes it; memory (2, n) holds the previous
-    Δq_e and the filtered rate and is updated in place.
+    alpha), as a sampled controller on the rig computes it; dq_prev (the previous Δq_e) and
+    rate (the filtered Δq̇_e) are updated in place.
     """
     for j in range(err.shape[0]):
         dq = dead_zone(err[j], band[j])
-        rate = memory[1, j] + alpha * ((dq - memory[0, j]) / dt - memory[1, j])
-        memory[0, j], memory[1, j] = dq, rate
+        rate[j] += alpha * ((dq - dq_prev[j]) / dt - rate[j])
+        dq_prev[j] = dq
         dq_out[j] = dq
-        tau_out[j] = pd_torque(K[K_index[j]], c_cr[j], dq, rate, limit)
+        tau_out[j] = pd_torque(K[K_index[j]], c_cr[j], dq, rate[j], limit)

@@ -25,15 +25,14 @@ def detect_wrap(s_prev: float, s: float, armed: bool) -> tuple[bool, bool]:
 
 
 @jit
-def gait_step(s: np.ndarray, stance_fraction: float, gait: np.ndarray,
-              memory: np.ndarray) -> None:
-    """One tick for every leg, in place: gait = [phase per leg, cycles per leg], memory =
-    [previous s per leg (< 0: none yet), armed flag per leg]."""
-    legs = s.shape[0]
-    for leg in range(legs):
-        s_prev = s[leg] if memory[leg] < 0 else memory[leg]
-        wrapped, armed = detect_wrap(s_prev, s[leg], memory[legs + leg] > 0.5)
-        gait[leg] = leg_phase(s[leg], stance_fraction)
-        gait[legs + leg] += 1.0 if wrapped else 0.0
-        memory[leg] = s[leg]
-        memory[legs + leg] = 1.0 if armed else 0.0
+def gait_step(s: np.ndarray, stance_fraction: float, phase: np.ndarray, cycles: np.ndarray,
+              s_prev: np.ndarray, armed: np.ndarray) -> None:
+    """One tick for every leg, in place: the phase (0 stance, 1 swing) and completed cycles
+    per leg, and the memory of the previous s (< 0: none yet) and the armed flag (0/1)."""
+    for leg in range(s.shape[0]):
+        previous = s[leg] if s_prev[leg] < 0 else s_prev[leg]
+        wrapped, rearmed = detect_wrap(previous, s[leg], armed[leg] > 0.5)
+        phase[leg] = leg_phase(s[leg], stance_fraction)
+        cycles[leg] += 1.0 if wrapped else 0.0
+        s_prev[leg] = s[leg]
+        armed[leg] = 1.0 if rearmed else 0.0

@@ -1,0 +1,124 @@
+"""FesController: the adaptive FES law u_f = μ·γ·K_f·Δq̄_f (paper eqs. 4–5) with the
+controller's own estimate of activation and fatigue, and the per-phase γ ILC (eqs. 11–13)."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from hapc_drake.agents.gait_fsm import GAIT
+from hapc_drake.agents.ilc_memory import accumulate, close_cycles
+from hapc_drake.agents.path_tracker import TRACKING
+from hapc_drake.config.muscle_bank import MuscleBank
+from hapc_drake.laws.dead_zone import dead_zone_all
+from hapc_drake.laws.fes_law import fes_gain, stimulate
+from hapc_drake.laws.ilc import update_gain
+from hapc_drake.laws.jit import jit
+from hapc_drake.laws.muscle_states import MuscleStateModel, muscle_states_step
+from hapc_drake.packed import VectorLayout
+from hapc_drake.ports import JOINT_PHASE_SIZE, LEG_OF_JOINT, N_JOINTS, N_LEGS
+
+
+def fes_telemetry_layout(k: int) -> VectorLayout:
+    """The `telemetry` output for k channels: what the controller estimated, used and learned."""
+    return VectorLayout(
+        "fes telemetry",
+        activation=k,  # estimated activation a per channel
+        gamma=2 * k,  # γ per channel: [stance (k), swing (k)]
+        dq_f=N_JOINTS,  # Δq_f = dead-zone(ε, r_db) this tick (rad)
+        rms=JOINT_PHASE_SIZE,  # rms(Δq_f/r_db) of the last closed cycle, per phase and joint
+    )
+
+
+def fes_memory_layout(k: int) -> VectorLayout:
+    """The controller's own memory for k channels (a state of its own, not an output)."""
+    return VectorLayout(
+        "fes memory",
+        adot=k,  # estimated ȧ per channel (1/s)
+        sum_sq=JOINT_PHASE_SIZE,  # Σ Δq_f² over the current cycle, per phase and joint
+        count=JOINT_PHASE_SIZE,  # samples in those sums
+        cycles_seen=N_LEGS,  # the gait FSM's cycle count at the last update, per leg
+    )
+
+
+class FesController(LeafSystem):
+    """Inputs `tracking`, `gait`; state outputs `fes.pulse_width` (µs, per channel), `fitness`
+    (estimated μ) and `telemetry` (layout `telemetry_layout`); its memory is the state
+    `memory_layout`.
+
+    `enabled=False` (EPC) keeps every channel at 0 µs; `adaptive=False` (HPC) holds γ = γ⁰.
+    """
+
+    def __init__(self, bank: MuscleBank, *, period_s: float, r_db: float, r_fesb0: float,
+                 normaliser: float, phi: float, gamma0: float, stim_frequency_hz: float,
+                 enabled: bool = True, adaptive: bool = True):
+        super().__init__()
+        k = bank.size
+        self._bank, self._k = bank, k
+        self._model = MuscleStateModel(bank, period_s, stim_frequency_hz)
+        self._K_f = fes_gain(bank.u_thr, bank.u_sat, r_fesb0)
+        self._r_db, self._normaliser, self._phi = r_db, normaliser, phi
+        self._enabled, self._adaptive = enabled, adaptive
+        self.telemetry_layout, self.memory_layout = fes_telemetry_layout(k), fes_memory_layout(k)
+        leg = LEG_OF_JOINT[bank.joint]
+        # Index into γ = [stance (k), swing (k)] for every (phase_right, phase_left).
+        self._gamma_index = np.array([[np.where(leg == 0, pr, pl) * k + np.arange(k)
+                                       for pl in (0, 1)] for pr in (0, 1)])
+        # Entry of each muscle's joint in a per-(phase, joint) array, stance then swing.
+        self._muscle_entry = (bank.joint, bank.joint + N_JOINTS)
+        self._tracking = self.DeclareVectorInputPort("tracking", TRACKING.size)
+        self._gait = self.DeclareVectorInputPort("gait", GAIT.size)
+        self._pw = self.DeclareDiscreteState(np.zeros(k))
+        self._mu = self.DeclareDiscreteState(np.ones(k))
+        self._tel = self.DeclareDiscreteState(self.telemetry_layout.pack(gamma=gamma0))
+        self._memory = self.DeclareDiscreteState(self.memory_layout.pack())
+        self.DeclareStateOutputPort("fes.pulse_width", self._pw)
+        self.DeclareStateOutputPort("fitness", self._mu)
+        self.DeclareStateOutputPort("telemetry", self._tel)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+
+    def _learn(self, gamma: np.ndarray, rms_tel: np.ndarray, sum_sq: np.ndarray,
+               count: np.ndarray, ended: list[bool]) -> None:
+        """Cycle end: γ ← φγ + (1 − φ)·rms per muscle and phase, for the legs that ended."""
+        rms, closed, learn = close_cycles(sum_sq, count, ended, self._normaliser)
+        rms_tel[closed] = rms[closed]
+        if not self._adaptive:
+            return
+        by_phase = gamma.reshape(len(self._muscle_entry), self._k)  # views: [stance, swing]
+        for g, entry in zip(by_phase, self._muscle_entry, strict=True):
+            rows = learn[entry]
+            g[rows] = update_gain(g[rows], rms[entry][rows], self._phi)
+
+    def _update(self, context, discrete_state) -> None:
+        # discrete_state starts as a copy of the current state: update it in place.
+        b, m, T, M = self._bank, self._model, self.telemetry_layout, self.memory_layout
+        gait = self._gait.Eval(context)
+        pw = discrete_state.get_mutable_vector(self._pw).get_mutable_value()
+        mu = discrete_state.get_mutable_vector(self._mu).get_mutable_value()
+        tel = discrete_state.get_mutable_vector(self._tel).get_mutable_value()
+        mem = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
+        gamma, sum_sq, count = tel[T.gamma], mem[M.sum_sq], mem[M.count]
+        cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
+        ended = [cycles[0] > seen[0], cycles[1] > seen[1]]
+        if ended[0] or ended[1]:
+            self._learn(gamma, tel[T.rms], sum_sq, count, ended)
+            seen[:] = cycles
+        phase = gait[GAIT.phase]
+        fes_tick(self._tracking.Eval(context)[TRACKING.err], int(phase[0]), int(phase[1]),
+                 self._r_db, self._enabled, b.joint, b.direction, self._gamma_index, self._K_f,
+                 b.u_thr, b.u_sat, b.cap, b.mu_min, b.t_fat, b.t_rec, m.rho, m.dt, m.coef, pw,
+                 mu, tel[T.activation], mem[M.adot], gamma, tel[T.dq_f], sum_sq, count)
+
+
+@jit
+def fes_tick(err, phase_right, phase_left, r_db, enabled, joint, direction, gamma_index, K_f,
+             u_thr, u_sat, cap, mu_min, t_fat, t_rec, rho, dt, coef, pw, mu, a, adot, gamma,
+             dq_f, sum_sq, count) -> None:
+    """One tick of the FES controller in place: Δq_f = dead-zone(ε, r_db), accumulate it for
+    the ILC, stimulate, then advance the estimated activation and fitness with the pulse
+    widths just commanded."""
+    dead_zone_all(err, r_db, dq_f)
+    accumulate(sum_sq, count, dq_f, phase_right, phase_left)
+    pw[:] = 0.0
+    if enabled:
+        stimulate(dq_f, joint, direction, mu, gamma, gamma_index[phase_right, phase_left],
+                  K_f, u_thr, u_sat, cap, pw)
+    muscle_states_step(a, adot, mu, pw, u_thr, u_sat, mu_min, t_fat, t_rec, rho, dt, coef)

@@ -1,0 +1,35 @@
+"""GaitFSM: stance/swing per leg from the path progress and the cycle count (ILC trigger)."""
+
+from pydrake.systems.framework import LeafSystem
+
+from hapc_drake.agents.path_tracker import TRACKING
+from hapc_drake.laws.gait_phase import gait_step
+from hapc_drake.packed import VectorLayout
+from hapc_drake.ports import N_LEGS
+
+GAIT = VectorLayout("gait", phase=N_LEGS, cycle=N_LEGS)  # phase 0 stance / 1 swing; cycles done
+# The FSM's memory: previous s per leg (< 0: none yet), whether each leg is armed for a wrap.
+GAIT_MEMORY = VectorLayout("gait memory", s_prev=N_LEGS, armed=N_LEGS)
+
+
+class GaitFSM(LeafSystem):
+    """Input `tracking`; state output `gait` (layout GAIT: phase per leg, 0 stance / 1 swing,
+    and completed cycles per leg). A cycle ends when s wraps from the end of the path to its
+    start (with hysteresis)."""
+
+    def __init__(self, stance_fraction: float, period_s: float):
+        super().__init__()
+        self._stance = stance_fraction
+        self._tracking = self.DeclareVectorInputPort("tracking", TRACKING.size)
+        self._gait = self.DeclareDiscreteState(GAIT.pack())
+        self._memory = self.DeclareDiscreteState(GAIT_MEMORY.pack(s_prev=-1.0, armed=1.0))
+        self.DeclareStateOutputPort("gait", self._gait)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+
+    def _update(self, context, discrete_state) -> None:
+        # discrete_state starts as a copy of the current state: update it in place.
+        gait = discrete_state.get_mutable_vector(self._gait).get_mutable_value()
+        memory = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
+        gait_step(self._tracking.Eval(context)[TRACKING.progress], self._stance,
+                  gait[GAIT.phase], gait[GAIT.cycle], memory[GAIT_MEMORY.s_prev],
+                  memory[GAIT_MEMORY.armed])

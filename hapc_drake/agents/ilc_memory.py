@@ -1,0 +1,39 @@
+"""Per-joint, per-phase error accumulation over a gait cycle and the cycle-end RMS, shared by
+the FES and exoskeleton controllers (the arrays live in their Drake state)."""
+
+import numpy as np
+
+from hapc_drake.laws.ilc import phase_rms
+from hapc_drake.laws.jit import jit
+from hapc_drake.ports import JOINT_PHASE_SIZE, LEG_OF_JOINT, N_LEGS, joint_phase_index
+
+# ACCUMULATOR_INDEX[phase_right, phase_left]: flat index of each joint's (phase, joint) entry.
+ACCUMULATOR_INDEX = np.array([[joint_phase_index(np.array([pr, pl])) for pl in (0, 1)]
+                              for pr in (0, 1)])
+LEG_MASK = [np.tile(leg == LEG_OF_JOINT, 2) for leg in range(N_LEGS)]
+
+
+@jit
+def accumulate(sum_sq: np.ndarray, count: np.ndarray, values: np.ndarray,
+               phase_right: int, phase_left: int, index: np.ndarray = ACCUMULATOR_INDEX) -> None:
+    """Add this tick's per-joint values to the sums of the phase each joint's leg is in."""
+    for j in range(values.shape[0]):
+        e = index[phase_right, phase_left, j]
+        sum_sq[e] += values[j] * values[j]
+        count[e] += 1.0
+
+
+def close_cycles(sum_sq: np.ndarray, count: np.ndarray, ended: list[bool],
+                 normaliser: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For the legs whose cycle ended: normalised RMS per (phase, joint), the mask of entries
+    that belong to those legs, and the mask of those with samples (the ones to learn from).
+    Resets those legs' sums in place."""
+    closed = np.zeros(JOINT_PHASE_SIZE, dtype=bool)
+    for leg, done in enumerate(ended):
+        if done:
+            closed |= LEG_MASK[leg]
+    rms = np.where(closed, phase_rms(sum_sq, count, normaliser), 0.0)
+    learn = closed & (count > 0)
+    sum_sq[closed] = 0.0
+    count[closed] = 0.0
+    return rms, closed, learn

@@ -1,0 +1,1 @@
+"""`hapc bench`: the speed cases and the OpenSim peer."""

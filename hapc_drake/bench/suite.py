@@ -1,0 +1,256 @@
+"""`hapc bench`: the speed cases — the 64-cycle HAPC scenario, a 10-minute pilot run, the
+controller's cost per 100 Hz tick, the parallel comparison, and the OpenSim peer — with the
+accuracy of the fast configuration against a tight reference run."""
+
+import dataclasses
+import os
+import platform
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from hapc_drake.config.scenario import LoadedScenario, load_scenario
+
+REFERENCE_TIME_STEP_S = 0.001  # the tight reference for the plant's 10 ms step
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    cpu = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo") as info:
+            names = [ln.split(":", 1)[1].strip() for ln in info if ln.startswith("model name")]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform()}
+
+
+def with_time_step(loaded: LoadedScenario, time_step_s: float) -> LoadedScenario:
+    """The same scenario with another plant step."""
+    plant = dataclasses.replace(loaded.scenario.plant, time_step_s=time_step_s)
+    return dataclasses.replace(loaded, scenario=dataclasses.replace(loaded.scenario,
+                                                                    plant=plant))
+
+
+def case_scenario(name: str, loaded: LoadedScenario, repeats: int,
+                  duration_s: float | None = None, reference: bool = True) -> dict:
+    """Median wall time of the simulation alone (start-up excluded) over `repeats` runs, and
+    the deviation from the same run with a 1 ms plant step (max joint angle, final μ)."""
+    from hapc_drake.results.tables import align
+    from hapc_drake.sim.simulate import simulate
+
+    k = len(loaded.scenario.channels)
+    runs = [simulate(loaded, duration_s=duration_s) for _ in range(repeats)]
+    walls = [r.wall_s["simulate"] for r in runs]
+    simulated = runs[0].wall_s["simulated"]
+    case = {"name": name, "wall_s_median": statistics.median(walls), "wall_s_runs": walls,
+            "simulated_s": simulated, "realtime_factor": simulated / statistics.median(walls),
+            "startup_s": statistics.median(r.wall_s["build"] for r in runs)}
+    if reference:
+        fast = align(runs[0], k)
+        tight = align(simulate(with_time_step(loaded, REFERENCE_TIME_STEP_S),
+                               duration_s=duration_s), k)
+        n = min(len(fast.q), len(tight.q))
+        case["max_error_vs_reference"] = {
+            "reference_time_step_s": REFERENCE_TIME_STEP_S,
+            "max_joint_angle_deg": float(np.rad2deg(np.abs(fast.q[:n] - tight.q[:n]).max())),
+            "rms_joint_angle_deg": float(np.rad2deg(np.sqrt(np.mean((fast.q[:n] -
+                                                                     tight.q[:n]) ** 2)))),
+            "final_fitness_abs": float(np.abs(fast.fitness[n - 1] - tight.fitness[n - 1]).max())
+            if k else 0.0,
+        }
+    return case
+
+
+def case_controller_tick(loaded: LoadedScenario, seconds: float) -> dict:
+    """The controller Diagram alone, fed recorded joint angles (a zero-order-hold trajectory
+    source, C++) at 100 Hz: wall time per tick, median over blocks of 100 ticks."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from hapc_drake.controller import make_controller
+    from hapc_drake.results.tables import align
+    from hapc_drake.sim.simulate import simulate
+
+    recorded = align(simulate(loaded, duration_s=seconds), len(loaded.scenario.channels))
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(
+        PiecewisePolynomial.ZeroOrderHold(recorded.time - recorded.time[0], recorded.q.T)))
+    controller = builder.AddSystem(make_controller(loaded))
+    builder.Connect(source.get_output_port(), controller.GetInputPort("joint.position"))
+    simulator = Simulator(builder.Build())
+    period = 1.0 / loaded.scenario.controller.rate_hz
+    simulator.AdvanceTo(period)  # loads the compiled kernels
+    block, per_tick = 100, []
+    t = simulator.get_context().get_time()
+    end = recorded.time[-1] - recorded.time[0]
+    while t + block * period <= end:
+        started = time.perf_counter()
+        t += block * period
+        simulator.AdvanceTo(t)
+        per_tick.append((time.perf_counter() - started) / block * 1e6)
+    return {"name": "controller_tick", "per_tick_us": statistics.median(per_tick),
+            "per_tick_us_p95": float(np.percentile(per_tick, 95)),
+            "ticks": len(per_tick) * block, "wall_s_median": statistics.median(per_tick) * 1e-6}
+
+
+def case_floor(ticks: int = 2000) -> dict:
+    """Calibration: seven trivial Python LeafSystems with one 100 Hz update each (Eval an
+    input, write a state) — the framework's floor per tick on this machine at this moment,
+    to read the other figures against (shared machines vary)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    class Trivial(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.u = self.DeclareVectorInputPort("u", 4)
+            self.x = self.DeclareDiscreteState(4)
+            self.DeclareStateOutputPort("y", self.x)
+            self.DeclarePeriodicDiscreteUpdateEvent(0.01, 0.0, self.update)
+
+        def update(self, context, state):
+            state.get_mutable_vector(self.x).get_mutable_value()[:] = self.u.Eval(context)
+
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource([1.0, 2.0, 3.0, 4.0]))
+    for _ in range(7):
+        builder.Connect(source.get_output_port(), builder.AddSystem(Trivial()).u)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.01)
+    started = time.perf_counter()
+    simulator.AdvanceTo(0.01 * (ticks + 1))
+    per_tick = (time.perf_counter() - started) / ticks * 1e6
+    return {"name": "drake_python_floor", "per_tick_us": per_tick,
+            "wall_s_median": per_tick * 1e-6 * ticks}
+
+
+def _busy_loop(iterations: int) -> float:
+    """CPU-bound pure Python work (for the machine's own parallel speed-up)."""
+    total = 0
+    for i in range(iterations):
+        total += i * i
+    return float(total)
+
+
+def case_parallel_floor(iterations: int) -> dict:
+    """Calibration: the speed-up this machine itself gives for two independent CPU-bound
+    loops in two processes — the ceiling for any parallel run here."""
+    import multiprocessing
+
+    started = time.perf_counter()
+    for _ in range(2):
+        _busy_loop(iterations)
+    serial = time.perf_counter() - started
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(_busy_loop, [1, 1])  # start the workers before timing
+        started = time.perf_counter()
+        pool.map(_busy_loop, [iterations, iterations])
+        parallel = time.perf_counter() - started
+    return {"name": "parallel_floor", "wall_s_median": parallel, "wall_s_serial": serial,
+            "jobs": 2, "speedup": serial / parallel}
+
+
+def case_comparison(scenario: str, cycles: int | None) -> dict:
+    """The four-variant comparison with one worker and with one per core: wall times and the
+    parallel speed-up."""
+    from hapc_drake.comparison.runner import run_variants
+
+    loaded = load_scenario(scenario)
+    source = Path(loaded.scenario_file)
+    with tempfile.TemporaryDirectory() as tmp:
+        if cycles is not None:  # a shorter copy of the scenario for --quick
+            text = source.read_text().replace("cycles: 32", f"cycles: {cycles}")
+            short = Path(tmp) / source.name
+            short.write_text(text)
+            source = short
+        walls = {}
+        for jobs in (1, os.cpu_count() or 1):
+            started = time.perf_counter()
+            run_variants(str(source), loaded.scenario.variants, Path(tmp) / f"jobs{jobs}", jobs)
+            walls[jobs] = time.perf_counter() - started
+    serial, parallel = walls[1], walls[max(walls)]
+    return {"name": "comparison_parallel", "wall_s_median": parallel, "wall_s_serial": serial,
+            "jobs": max(walls), "speedup": serial / parallel,
+            "variants": loaded.scenario.variants}
+
+
+def case_opensim(osim: Path, duration_s: float) -> dict:
+    """The OpenSim peer (see hapc_drake.bench.opensim_peer), following the same reference motion
+    when it is at hand; raises PeerUnavailable without opensim."""
+    from hapc_drake.bench.opensim_peer import DEFAULT_MOT, run_opensim_peer
+
+    result = run_opensim_peer(osim, duration_s=duration_s,
+                              reference_mot=DEFAULT_MOT if DEFAULT_MOT.is_file() else None)
+    result.setdefault("wall_s_median", result.get("wall_s"))
+    return result
+
+
+def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> dict:
+    """Every case; the OpenSim peer is skipped (and said so) when opensim is not installed."""
+    hle = load_scenario("high_low_error")
+    cases = [case_floor()]
+    say("case hapc_high_low_error ...")
+    duration = 10.0 if quick else None
+    cases.append(case_scenario("hapc_high_low_error", hle, 1 if quick else 5, duration))
+    say("case pilot_experiment_10min ...")
+    pilot = load_scenario("pilot_experiment")
+    cases.append(case_scenario("pilot_experiment_10min", pilot, 1, 60.0 if quick else None,
+                               reference=False))
+    say("case controller_tick ...")
+    cases.append(case_controller_tick(hle, 10.0 if quick else 60.0))
+    say("case comparison_parallel ...")
+    cases.append(case_parallel_floor(10_000_000 if quick else 60_000_000))
+    cases.append(case_comparison("controller_comparison", 3 if quick else None))
+    say("case opensim_peer ...")
+    from hapc_drake.bench.opensim_peer import PeerUnavailable
+
+    peer_duration = next(c for c in cases if c["name"] == "hapc_high_low_error")["simulated_s"]
+    try:
+        peer = case_opensim(osim, peer_duration)
+        cases.append(peer)
+        ours = next(c for c in cases if c["name"] == "hapc_high_low_error")
+        ours["vs_opensim"] = peer["wall_s_median"] / ours["wall_s_median"]
+    except (PeerUnavailable, FileNotFoundError) as why:  # no opensim, or no model file
+        say(f"  skipped opensim_peer: {why}")
+        cases.append({"name": "opensim_peer", "skipped": str(why)})
+    return {"machine": machine(), "quick": quick, "cases": cases}
+
+
+def _cell(case: dict, key: str, fmt: str) -> str:
+    value = case.get(key)
+    return "–".rjust(int(fmt.split(".")[0])) if value is None else format(value, fmt)
+
+
+def table(result: dict) -> str:
+    """The cases as a plain-text table."""
+    lines = [f"{'case':26s} {'wall s (median)':>16s} {'x real time':>12s} {'µs/tick':>9s} "
+             f"{'vs OpenSim':>11s}  notes"]
+    for c in result["cases"]:
+        if "skipped" in c:
+            lines.append(f"{c['name']:26s} {'skipped':>16s}  {c['skipped']}")
+            continue
+
+        notes = []
+        if "max_error_vs_reference" in c:
+            e = c["max_error_vs_reference"]
+            notes.append(f"vs 1 ms: max {e['max_joint_angle_deg']:.2f}°, "
+                         f"rms {e['rms_joint_angle_deg']:.2f}°, μ {e['final_fitness_abs']:.4f}")
+        if "speedup" in c:
+            notes.append(f"{c['jobs']} jobs: speed-up {c['speedup']:.2f}x "
+                         f"(serial {c['wall_s_serial']:.1f} s)")
+        lines.append(f"{c['name']:26s} {_cell(c, 'wall_s_median', '16.3f')} "
+                     f"{_cell(c, 'realtime_factor', '12.1f')} {_cell(c, 'per_tick_us', '9.1f')} "
+                     f"{_cell(c, 'vs_opensim', '11.1f')}  {'; '.join(notes)}")
+    m = result["machine"]
+    lines.append(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}")
+    return "\n".join(lines)

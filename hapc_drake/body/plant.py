@@ -1,0 +1,102 @@
+"""The simulated body: the sagittal two-leg gait1018-derived model with H3-like exoskeleton
+links, scaled to the subject, as a Drake MultibodyPlant with the pelvis fixed."""
+
+import functools
+import xml.etree.ElementTree as ET
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from hapc_drake.config.data_files import models_dir
+from hapc_drake.config.scenario import PlantConfig
+from hapc_drake.config.subject import Subject
+from hapc_drake.ports import JOINT_NAMES
+
+MODEL_FILE = "leg_h3.sdf"
+REFERENCE_MASS_KG = 75.1646  # gait10dof18musc total mass
+REFERENCE_HEIGHT_M = 1.80  # stature of the generic gait2392/gait1018 subject
+PELVIS_HEIGHT_M = 1.0  # the pelvis is held on a body-weight-support frame this high
+SDF_JOINT = {"right_hip": "hip_r", "right_knee": "knee_r",
+             "left_hip": "hip_l", "left_knee": "knee_l"}
+
+
+def _scale_pose(element: ET.Element, length: float) -> None:
+    values = [float(v) for v in element.text.split()]
+    values[:3] = [v * length for v in values[:3]]
+    element.text = " ".join(f"{v:.6g}" for v in values)
+
+
+def scaled_model_sdf(subject: Subject) -> str:
+    """The model's SDFormat text scaled to the subject: lengths by height, human segment masses
+    by body mass (inertias by mass·length²); exoskeleton links keep their own masses."""
+    length = subject.height_m / REFERENCE_HEIGHT_M
+    mass = subject.mass_kg / REFERENCE_MASS_KG
+    root = ET.parse(models_dir() / MODEL_FILE).getroot()
+    for link in root.iter("link"):
+        is_exo = link.get("name").startswith("exo_")
+        for pose in link.iter("pose"):
+            _scale_pose(pose, length)
+        for geometry_length in link.iter("length"):
+            geometry_length.text = f"{float(geometry_length.text) * length:.6g}"
+        m_scale = 1.0 if is_exo else mass
+        for m in link.iter("mass"):
+            m.text = f"{float(m.text) * m_scale:.6g}"
+        for inertia in link.iter("inertia"):
+            for entry in inertia:
+                entry.text = f"{float(entry.text) * m_scale * length**2:.6g}"
+    return ET.tostring(root, encoding="unicode")
+
+
+def add_leg_plant(builder: DiagramBuilder, subject: Subject, config: PlantConfig
+                  ) -> MultibodyPlant:
+    """Add the scaled leg + exo plant (pelvis welded to the world, z up) to `builder`."""
+    plant_config = MultibodyPlantConfig(
+        time_step=config.time_step_s, discrete_contact_approximation=config.discrete_solver
+    )
+    plant, _ = AddMultibodyPlant(plant_config, builder)
+    parser = Parser(plant)
+    (model,) = parser.AddModelsFromString(scaled_model_sdf(subject), "sdf")
+    # OpenSim frames are y-up; rotate +90° about x so that y maps to the world's z (up).
+    X_WP = RigidTransform(RotationMatrix.MakeXRotation(np.pi / 2), [0.0, 0.0, PELVIS_HEIGHT_M])
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("pelvis", model), X_WP)
+    plant.Finalize()
+    return plant
+
+
+def joint_index_maps(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
+    """Indices into the plant's q and v of the joints in JOINT_NAMES order."""
+    joints = [plant.GetJointByName(SDF_JOINT[name]) for name in JOINT_NAMES]
+    return (np.array([j.position_start() for j in joints]),
+            np.array([j.velocity_start() for j in joints]))
+
+
+def joint_limits(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper position limits (rad) in JOINT_NAMES order."""
+    joints = [plant.GetJointByName(SDF_JOINT[name]) for name in JOINT_NAMES]
+    return (np.array([j.position_lower_limits()[0] for j in joints]),
+            np.array([j.position_upper_limits()[0] for j in joints]))
+
+
+@functools.lru_cache(maxsize=8)
+def _model(mass_kg: float, height_m: float):
+    builder = DiagramBuilder()
+    plant = add_leg_plant(builder, Subject(mass_kg=mass_kg, height_m=height_m), PlantConfig())
+    return plant, plant.CreateDefaultContext()
+
+
+def model_for_computations(subject: Subject):
+    """A (plant, context) of the subject's leg + exo model for computations (mass matrix,
+    inverse dynamics), built once per body size; callers set the state they need."""
+    return _model(subject.mass_kg, subject.height_m)
+
+
+def joint_inertias(subject: Subject) -> np.ndarray:
+    """Inertia (kg·m²) each joint moves with the leg straight: the mass matrix diagonal of the
+    subject's leg + exo model, used to set the exoskeleton's critical damping."""
+    plant, context = model_for_computations(subject)
+    plant.SetPositionsAndVelocities(context, np.zeros(plant.num_multibody_states()))
+    _, v_index = joint_index_maps(plant)
+    return np.diag(plant.CalcMassMatrix(context))[v_index].copy()

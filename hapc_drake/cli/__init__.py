@@ -1,0 +1,1 @@
+"""The `hapc` command line: `main` assembles the commands each concern declares."""

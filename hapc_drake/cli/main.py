@@ -1,0 +1,45 @@
+"""The `hapc` command line: assembles the commands each concern declares (simulate, compare,
+bench, scenarios, protocol identify, identify) and turns their errors into one line + exit 2."""
+
+import argparse
+import sys
+
+from hapc_drake import __version__
+from hapc_drake.bench import command as bench_command
+from hapc_drake.cli.common import UsageError
+from hapc_drake.comparison import command as comparison_command
+from hapc_drake.config import command as config_command
+from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.identification import command as identification_command
+from hapc_drake.sim import command as sim_command
+
+COMMANDS = (sim_command, comparison_command, bench_command, config_command,
+            identification_command)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The `hapc` parser with every concern's subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="hapc", description="Hybrid adaptive path control (HAPC) of a patient, an "
+        "exoskeleton and FES: simulate the paper's scenarios on Drake.")
+    parser.add_argument("--version", action="version", version=f"hapc-drake {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command.add_command(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (ConfigError, FileNotFoundError, FileExistsError, UsageError) as err:
+        print(f"hapc: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hapc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

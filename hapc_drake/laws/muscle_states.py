@@ -1,0 +1,34 @@
+"""The stimulated muscles' shared state step, excitation → activation dynamics → Riener
+fatigue, per channel: the controller's estimate, the simulated subject's true muscles and the
+identification's forward model all run this one kernel."""
+
+import numpy as np
+
+from hapc_drake.laws.activation import ActivationModel, activation_step, excitation
+from hapc_drake.laws.fatigue import fitness_step, frequency_factor
+from hapc_drake.laws.jit import jit
+
+
+@jit
+def muscle_states_step(a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_width: np.ndarray,
+                       u_thr: np.ndarray, u_sat: np.ndarray, mu_min: np.ndarray,
+                       t_fat: np.ndarray, t_rec: np.ndarray, rho: np.ndarray, dt: float,
+                       coef: np.ndarray) -> None:
+    """[a, ȧ, μ] of every channel advanced in place by dt with `pulse_width` held (fatigue
+    uses the activation at the start of the step)."""
+    for m in range(a.shape[0]):
+        e = excitation(pulse_width[m], u_thr[m], u_sat[m])
+        mu[m] = fitness_step(mu[m], a[m], mu_min[m], t_fat[m], t_rec[m], rho[m], dt)
+        a[m], adot[m] = activation_step(a[m], adot[m], e, coef[m])
+
+
+class MuscleStateModel:
+    """The per-channel constants `muscle_states_step` needs for a period dt: the frequency
+    factor ρ and the activation step coefficients (the bank holds the rest)."""
+
+    def __init__(self, bank, dt: float, stim_frequency_hz: float):
+        """`bank`: per-channel arrays t_rise, t_fall, t_e, beta (a config MuscleBank)."""
+        self.bank = bank
+        self.dt = dt
+        self.rho = np.atleast_1d(frequency_factor(stim_frequency_hz, bank.beta))
+        self.coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef

@@ -1,0 +1,219 @@
+"""Figures of a run: the analogue of the paper's Fig. 3 (stiffness and assistance, error and
+γ, fatigue and stimulation over time) and the hip–knee path with the bands."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; no display needed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hapc_drake.controller.reference_path import default_path  # noqa: E402
+from hapc_drake.results.tables import Ticks  # noqa: E402
+from hapc_drake.config.scenario import LoadedScenario  # noqa: E402
+from hapc_drake.config.subject import channel_side  # noqa: E402
+from hapc_drake.ports import (  # noqa: E402
+    JOINT_NAMES,
+    JOINTS_OF_LEG,
+    PHASES,
+    joint_phase_entry,
+)
+
+LEG = "right"  # the paper shows one leg; the other follows the same pattern
+
+
+def _per_cycle(t: Ticks, values: np.ndarray, leg: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mid-times and RMS of `values` over each completed cycle of `leg`."""
+    ends = np.flatnonzero(np.diff(t.cycle[:, leg]) > 0) + 1
+    if len(ends) == 0:  # no cycle completed yet (a short run)
+        return np.zeros(0), np.zeros((0, *values.shape[1:]))
+    starts = np.concatenate([[0], ends[:-1]])
+    mid = np.array([t.time[(a + b) // 2] for a, b in zip(starts, ends, strict=True)])
+    rms = np.array([np.sqrt(np.mean(values[a:b] ** 2, axis=0))
+                    for a, b in zip(starts, ends, strict=True)])
+    return mid, rms
+
+
+def _switches(t: Ticks) -> np.ndarray:
+    """Times at which the human's behaviour changes."""
+    return t.time[np.flatnonzero(np.diff(t.behaviour) != 0) + 1]
+
+
+def _mark(ax, switches: np.ndarray) -> None:
+    for x in switches:
+        ax.axvline(x, color="0.5", linestyle=":", linewidth=1.5)
+
+
+def _legends(ax, twin) -> None:
+    """One legend for an axis and its twin, outside the plot on the right."""
+    handles, labels = ax.get_legend_handles_labels()
+    more, more_labels = twin.get_legend_handles_labels()
+    ax.legend(handles + more, labels + more_labels, loc="upper left", fontsize=7,
+              bbox_to_anchor=(1.07, 1.0), borderaxespad=0.0)
+
+
+def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
+    """Three stacked panels over time for one leg, behaviour switch marked (paper Fig. 3)."""
+    leg = 0 if LEG == "right" else 1
+    joints = JOINTS_OF_LEG[leg]
+    channels = loaded.scenario.channels
+    mine = [m for m, c in enumerate(channels) if channel_side(c) == LEG]
+    switches = _switches(t)
+    fig, axes = plt.subplots(3, 1, figsize=(13, 10), sharex=True)
+    colors = {"hip": "tab:blue", "knee": "tab:orange"}
+
+    ax = axes[0]
+    for kind, j in zip(("hip", "knee"), joints, strict=True):
+        for phase, style in ((0, "-"), (1, "--")):
+            ax.plot(t.time, t.stiffness[:, joint_phase_entry(phase, j)], style, color=colors[kind],
+                    label=f"K {kind} {PHASES[phase]}")
+    ax.set_ylabel("exo stiffness K (N·m/rad)")
+    twin = ax.twinx()
+    mid, rms = _per_cycle(t, t.exo_torque[:, joints], leg)
+    for kind, col in zip(("hip", "knee"), range(2), strict=True):
+        twin.plot(mid, rms[:, col], "o", ms=3, color=colors[kind], alpha=0.6,
+                  label=f"RMS torque {kind}")
+    twin.set_ylabel("RMS exo torque per cycle (N·m)")
+    _legends(ax, twin)
+    ax.set_title(f"(a) exoskeleton stiffness and assistance — {LEG} leg")
+
+    ax = axes[1]
+    mid, rms = _per_cycle(t, np.rad2deg(t.err[:, joints]), leg)
+    for kind, col in zip(("hip", "knee"), range(2), strict=True):
+        ax.plot(mid, rms[:, col], "o-", ms=3, color=colors[kind], label=f"RMS error {kind}")
+    ax.set_ylabel("RMS path error per cycle (deg)")
+    twin = ax.twinx()
+    for m in mine:
+        for phase, style in ((0, "-"), (1, "--")):
+            twin.plot(t.time, t.gamma[:, phase, m], style, linewidth=1,
+                      label=f"γ {channels[m]} {PHASES[phase]}")
+    twin.set_ylabel("FES ILC gain γ")
+    twin.set_ylim(-0.05, 1.05)
+    _legends(ax, twin)
+    ax.set_title("(b) trajectory error and adaptation of γ")
+
+    ax = axes[2]
+    for m in mine:
+        ax.plot(t.time, 1.0 - t.fitness[:, m], label=f"fatigue {channels[m]}")
+    ax.set_ylabel("estimated fatigue 1 − μ")
+    twin = ax.twinx()
+    mid, rms = _per_cycle(t, t.pulse_width[:, mine], leg) if mine else (np.zeros(0), None)
+    for col, m in enumerate(mine):
+        twin.plot(mid, rms[:, col], "o", ms=3, alpha=0.6, label=f"RMS pw {channels[m]}")
+    twin.set_ylabel("RMS pulse width per cycle (µs)")
+    _legends(ax, twin)
+    ax.set_title("(c) muscle fatigue and stimulation")
+    ax.set_xlabel("time (s)")
+    for ax in axes:
+        _mark(ax, switches)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{loaded.scenario.name} — {loaded.scenario.controller.variant}"
+                 " (dotted line: behaviour switch)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_path(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
+    """Hip–knee plane: the reference path with the dead band and FES band, and one late cycle
+    of each behaviour for each leg."""
+    ref = np.rad2deg(default_path().points)
+    closed = np.vstack([ref, ref[:1]])
+    tangent = 0.5 * (np.roll(ref, -1, axis=0) - np.roll(ref, 1, axis=0))  # periodic, central
+    tangent = np.vstack([tangent, tangent[:1]])  # at the points of `closed`
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)  # unit normals, degrees apart
+    c = loaded.scenario.controller
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), sharex=True, sharey=True)
+    for leg, ax in enumerate(axes):
+        joints = JOINTS_OF_LEG[leg]
+        ax.plot(closed[:, 0], closed[:, 1], "k-", linewidth=2, label="reference path")
+        for radius, color, name in ((c.r_db_deg, "tab:green", "dead band"),
+                                    (c.r_fesb0_deg, "tab:purple", "FES band (r⁰)")):
+            for sign in (1, -1):
+                offset = closed + sign * radius * normal
+                ax.plot(offset[:, 0], offset[:, 1], color=color, linewidth=0.8,
+                        label=f"{name} ±{radius}°" if sign > 0 else None)
+        ends = np.flatnonzero(np.diff(t.cycle[:, leg]) > 0) + 1
+        for b, behaviour in enumerate(loaded.scenario.human.behaviours):
+            inside = [i for i in range(len(ends) - 1) if t.behaviour[ends[i]] == b
+                      and t.behaviour[ends[i + 1] - 1] == b]
+            if inside:
+                i = inside[-1]
+                q = np.rad2deg(t.q[ends[i]:ends[i + 1]][:, joints])
+                ax.plot(q[:, 0], q[:, 1], linewidth=1.2, label=f"{behaviour.name} (a late cycle)")
+        ax.set_title(f"{('right', 'left')[leg]} leg")
+        ax.set_xlabel("hip flexion (deg)")
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("knee flexion (deg)")
+    axes[1].legend(fontsize=8, loc="upper left")
+    fig.suptitle("Path control in joint space: reference, bands and the simulated walker")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_joints(t: Ticks, path: Path, seconds: float = 6.0) -> None:
+    """Joint angles and reference points over the first and last seconds of the run."""
+    fig, axes = plt.subplots(2, 2, figsize=(12, 6), sharey="row")
+    windows = (t.time < t.time[0] + seconds, t.time > t.time[-1] - seconds)
+    for col, window in enumerate(windows):
+        for row, kind in enumerate(("hip", "knee")):
+            ax = axes[row, col]
+            for leg, name in enumerate(("right", "left")):
+                j = JOINTS_OF_LEG[leg][row]
+                ax.plot(t.time[window], np.rad2deg(t.q[window, j]), label=f"{name} q")
+                ax.plot(t.time[window], np.rad2deg(t.q_ref[window, j]), "--",
+                        label=f"{name} q_ref")
+            ax.set_ylabel(f"{kind} (deg)")
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title("first seconds")
+    axes[0, 1].set_title("last seconds")
+    axes[1, 0].set_xlabel("time (s)")
+    axes[1, 1].set_xlabel("time (s)")
+    axes[0, 1].legend(fontsize=8)
+    fig.suptitle(f"joint angles and reference points ({', '.join(JOINT_NAMES)})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_comparison(table: list[dict], path: Path, title: str) -> None:
+    """Grouped bars of the normalised metrics per variant (HAPC = 1), as the paper's Fig. 4,
+    and the sum of the normalised costs."""
+    keys = ("error", "exo", "stim", "fatigue")
+    labels = ("tracking error", "robotic assistance", "FES", "muscle fatigue")
+    fig, (ax, ax_sum) = plt.subplots(1, 2, figsize=(12, 4.5),
+                                     gridspec_kw={"width_ratios": [4, 1.3]})
+    width = 0.8 / len(table)
+    x = np.arange(len(keys))
+    for i, row in enumerate(table):
+        values = [row[f"{k}_norm"] or 0.0 for k in keys]
+        bars = ax.bar(x + (i - (len(table) - 1) / 2) * width, values, width, label=row["variant"])
+        ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1)
+    ax.axhline(1.0, color="0.4", linewidth=0.8, linestyle="--")
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("normalised to HAPC = 1")
+    ax.legend()
+    ax.grid(axis="y", alpha=0.3)
+    sums = [row["sum_norm"] for row in table]
+    bars = ax_sum.bar([row["variant"] for row in table], sums,
+                      color=[f"C{i}" for i in range(len(table))])
+    ax_sum.bar_label(bars, fmt="%.2f", fontsize=8)
+    ax_sum.set_title("sum of normalised costs")
+    ax_sum.grid(axis="y", alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_figures(out: Path, t: Ticks, loaded: LoadedScenario) -> list[Path]:
+    """All figures of a run into `out`; returns their paths."""
+    files = [out / "fig3_adaptation.png", out / "path.png", out / "joints.png"]
+    figure_fig3(t, loaded, files[0])
+    figure_path(t, loaded, files[1])
+    figure_joints(t, files[2])
+    return files

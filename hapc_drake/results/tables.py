@@ -1,0 +1,213 @@
+"""Turn a run's 100 Hz logs into the results tables (ticks, cycles) and the paper's metrics,
+and write the results folder. Degrees at this edge; the logs are SI."""
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+
+from hapc_drake.agents.exo_controller import EXO_TELEMETRY
+from hapc_drake.agents.fes_controller import fes_telemetry_layout
+from hapc_drake.agents.gait_fsm import GAIT
+from hapc_drake.agents.path_tracker import TRACKING
+from hapc_drake.config.scenario import LoadedScenario
+from hapc_drake.config.subject import channel_group, channel_side
+from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, PHASES, joint_phase_entry
+from hapc_drake.results.run_log import RunLog
+from hapc_drake.sim.fes_muscles import true_state_layout
+from hapc_drake.sim.human import HUMAN_STATE
+
+JOINT_KINDS = ("hip", "knee")
+
+
+@dataclass
+class Ticks:
+    """Per-controller-tick signals. Loggers publish after each tick's update, so row k of a
+    logged state is what the agents computed at tick t_k; the first logged row (the state
+    before any tick) is dropped. Joint angles are the ones the controller saw (q_ref − ε)."""
+
+    time: np.ndarray  # s
+    q: np.ndarray  # rad (ticks × 4)
+    q_ref: np.ndarray
+    err: np.ndarray
+    exo_torque: np.ndarray  # N·m commanded
+    pulse_width: np.ndarray  # µs commanded (ticks × k)
+    activation: np.ndarray  # controller estimate
+    fitness: np.ndarray  # controller estimate μ
+    true_fitness: np.ndarray  # simulated subject's μ
+    gamma: np.ndarray  # (ticks × 2 × k) [stance, swing]
+    stiffness: np.ndarray  # (ticks × 8) [stance × 4 joints, swing × 4 joints]
+    rms_exo: np.ndarray  # (ticks × 8) last closed cycle
+    rms_fes: np.ndarray  # (ticks × 8)
+    r_fesb: np.ndarray  # rad
+    phase: np.ndarray  # (ticks × 2) 0 stance, 1 swing
+    cycle: np.ndarray  # (ticks × 2) completed cycles
+    behaviour: np.ndarray  # human behaviour index per tick
+
+
+def align(log: RunLog, k: int) -> Ticks:
+    """The logs as per-tick tables (see Ticks)."""
+    s = {name: values[1:] for name, values in log.signals.items()}
+    tracking, fes_tel, exo_tel, gait = (s["tracking"], s["fes.telemetry"], s["exo.telemetry"],
+                                        s["gait"])
+    F, X = fes_telemetry_layout(k), EXO_TELEMETRY
+    return Ticks(
+        time=log.time[1:],
+        q=tracking[:, TRACKING.ref] - tracking[:, TRACKING.err],
+        q_ref=tracking[:, TRACKING.ref],
+        err=tracking[:, TRACKING.err],
+        exo_torque=s["exo.torque"],
+        pulse_width=s["fes.pulse_width"],
+        activation=fes_tel[:, F.activation],
+        fitness=s["fes.fitness"],
+        true_fitness=s["sim.true_muscle_state"][:, true_state_layout(k).fitness],
+        gamma=fes_tel[:, F.gamma].reshape(-1, len(PHASES), k),
+        stiffness=exo_tel[:, X.stiffness],
+        rms_exo=exo_tel[:, X.rms],
+        rms_fes=fes_tel[:, F.rms],
+        r_fesb=s["r_fesb"][:, 0],
+        phase=gait[:, GAIT.phase],
+        cycle=gait[:, GAIT.cycle],
+        behaviour=s["sim.human_state"][:, HUMAN_STATE.behaviour][:, 0].astype(int),
+    )
+
+
+def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarray]]:
+    """Header and rows of ticks.csv (angles in degrees, torques N·m, pulse widths µs)."""
+    header = ["time"]
+    columns = [t.time]
+    for j, name in enumerate(JOINT_NAMES):
+        header += [f"q_{name}", f"q_ref_{name}", f"err_{name}", f"exo_torque_{name}"]
+        columns += [np.rad2deg(t.q[:, j]), np.rad2deg(t.q_ref[:, j]), np.rad2deg(t.err[:, j]),
+                    t.exo_torque[:, j]]
+    for m, name in enumerate(channels):
+        header += [f"pw_{name}", f"act_{name}", f"fitness_{name}"]
+        columns += [t.pulse_width[:, m], t.activation[:, m], t.fitness[:, m]]
+    header += ["r_fesb", "phase_right", "phase_left", "cycle_right", "cycle_left"]
+    phases = np.array(PHASES)
+    columns += [np.rad2deg(t.r_fesb), phases[t.phase[:, 0].astype(int)],
+                phases[t.phase[:, 1].astype(int)], t.cycle[:, 0].astype(int),
+                t.cycle[:, 1].astype(int)]
+    return header, columns
+
+
+def cycle_rows(t: Ticks, channels: list[str]) -> tuple[list[str], list[list]]:
+    """One row per completed gait cycle per leg: the K and γ used during it and the normalised
+    RMS errors the ILC laws received at its end (so the next row holds what the laws give)."""
+    header = ["leg", "cycle", "t_start", "t_end"]
+    for joint in JOINT_KINDS:
+        for phase in PHASES:
+            header += [f"K_{joint}_{phase}", f"rms_exo_{joint}_{phase}",
+                       f"rms_fes_{joint}_{phase}"]
+    groups = {leg: [(m, channel_group(c)) for m, c in enumerate(channels)
+                    if channel_side(c) == leg] for leg in LEGS}
+    group_names = sorted({g for leg in LEGS for _, g in groups[leg]})
+    header += [f"gamma_{g}_{phase}" for g in group_names for phase in PHASES]
+    rows = []
+    for leg_index, leg in enumerate(LEGS):
+        ends = np.flatnonzero(np.diff(t.cycle[:, leg_index]) > 0) + 1  # first tick of next
+        start = 0
+        for z, end in enumerate(ends):
+            used, learned = end - 1, end + 1  # K/γ during the cycle; rms after the laws ran
+            if learned >= len(t.time):
+                break
+            row = [leg, z, round(float(t.time[start]), 3), round(float(t.time[end]), 3)]
+            for kind_index in range(2):
+                j = JOINTS_OF_LEG[leg_index][kind_index]
+                for phase_index in range(len(PHASES)):
+                    e = joint_phase_entry(phase_index, j)
+                    row += [t.stiffness[used, e], t.rms_exo[learned, e], t.rms_fes[learned, e]]
+            gamma = {g: t.gamma[used, :, m] for m, g in groups[leg]}
+            for g in group_names:
+                row += list(gamma[g]) if g in gamma else ["", ""]
+            rows.append(row)
+            start = end
+    return header, rows
+
+
+def _rms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(x * x, axis=0))
+
+
+def _values(names, values: np.ndarray, digits: int) -> dict:
+    return dict(zip(names, np.round(values, digits).tolist(), strict=True))
+
+
+def metrics(t: Ticks, channels: list[str], mask: np.ndarray) -> dict:
+    """The paper's metrics over the ticks in `mask`: RMS tracking error (deg) and RMS exo
+    torque (N·m) per joint, RMS stimulation (µs) and mean fatigue 1 − μ per muscle.
+    None when the mask holds no tick (a behaviour the run did not reach)."""
+    if not mask.any():
+        return None
+    fatigue = 1.0 - t.fitness[mask].mean(axis=0)
+    out = {
+        "duration_s": round(float(mask.sum() * (t.time[1] - t.time[0])), 3),
+        "rms_tracking_error_deg": _values(JOINT_NAMES, _rms(np.rad2deg(t.err[mask])), 4),
+        "rms_exo_torque_nm": _values(JOINT_NAMES, _rms(t.exo_torque[mask]), 4),
+        "rms_stimulation_us": _values(channels, _rms(t.pulse_width[mask]), 3),
+        "mean_fatigue": _values(channels, fatigue, 5),
+        "mean_true_fatigue": _values(channels, 1.0 - t.true_fitness[mask].mean(axis=0), 5),
+    }
+    out["overall"] = {
+        "rms_tracking_error_deg": float(_rms(np.rad2deg(t.err[mask]).ravel())),
+        "rms_exo_torque_nm": float(_rms(t.exo_torque[mask].ravel())),
+        "rms_stimulation_us": float(_rms(t.pulse_width[mask].ravel())) if channels else 0.0,
+        "mean_fatigue": float(fatigue.mean()) if channels else 0.0,
+    }
+    return out
+
+
+def summary(t: Ticks, loaded: LoadedScenario, wall_s: dict) -> dict:
+    """summary.json: metrics for the whole run and for each behaviour of the human."""
+    channels = loaded.scenario.channels
+    behaviours = loaded.scenario.human.behaviours
+    result = {
+        "scenario": loaded.scenario.name,
+        "variant": loaded.scenario.controller.variant,
+        "units": {"rms_tracking_error_deg": "deg", "rms_exo_torque_nm": "N·m",
+                  "rms_stimulation_us": "µs", "mean_fatigue": "1 − μ (controller estimate)",
+                  "mean_true_fatigue": "1 − μ (simulated subject)"},
+        "cycles_completed": {leg: int(t.cycle[-1, i]) for i, leg in enumerate(LEGS)},
+        "whole_run": metrics(t, channels, np.ones(len(t.time), dtype=bool)),
+        "behaviours": {b.name: metrics(t, channels, t.behaviour == i)
+                       for i, b in enumerate(behaviours)},
+        "wall_time_s": {k: round(v, 3) for k, v in wall_s.items()},
+    }
+    return result
+
+
+def _cell(value) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    """A CSV file from a header and rows of floats (6 significant digits) and labels."""
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows([_cell(v) for v in row] for row in rows)
+
+
+def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
+    """Write ticks.csv, cycles.csv, summary.json, scenario.yaml (+ subject.yaml); return the
+    summary. `out` must exist and be empty (the CLI guarantees it)."""
+    channels = loaded.scenario.channels
+    ticks = align(log, len(channels))
+    header, columns = tick_table(ticks, channels)
+    _write_csv(out / "ticks.csv", header, zip(*(np.asarray(c).tolist() for c in columns),
+                                               strict=True))
+    header, rows = cycle_rows(ticks, channels)
+    _write_csv(out / "cycles.csv", header, rows)
+    result = summary(ticks, loaded, log.wall_s)
+    (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
+    scenario = loaded.scenario
+    resolved = type(scenario)(**{**scenario.__dict__, "subject": "subject.yaml"})
+    (out / "scenario.yaml").write_text(
+        f"# Resolved scenario (from {loaded.scenario_file}); rerun: hapc simulate "
+        f"{out / 'scenario.yaml'}\n" + yaml_dump_typed(resolved))
+    (out / "subject.yaml").write_text(
+        f"# Subject used (from {loaded.subject_file})\n" + yaml_dump_typed(loaded.subject))
+    return result

@@ -1,0 +1,62 @@
+"""`hapc simulate SCENARIO`: simulate a scenario and write its results folder."""
+
+import argparse
+import sys
+import time
+
+from hapc_drake.cli.common import UsageError, prepare_out, progress_bar, results_folder_arguments
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Load and check the scenario, simulate it, write tables, summary and figures."""
+    from hapc_drake.config.scenario import load_scenario  # deferred: keeps --help fast
+
+    loaded = load_scenario(args.scenario)  # every check happens before anything runs
+    if args.duration is not None and args.duration <= 0:
+        raise UsageError(f"--duration must be > 0 s (got {args.duration})")
+    out = prepare_out(args.out, loaded.scenario.name, args.force)
+    s = loaded.scenario
+    print(f"scenario {s.name} ({loaded.scenario_file}), subject {loaded.subject.name}, "
+          f"controller {s.controller.variant}, {loaded.total_cycles} human cycles, "
+          f"channels: {', '.join(s.channels) or 'none'}")
+
+    from hapc_drake.results.plots import write_figures
+    from hapc_drake.results.tables import align, write_results
+    from hapc_drake.sim.simulate import simulate
+
+    print("building the diagram (the very first run also compiles the kernels, ~10 s)")
+    log = simulate(loaded, duration_s=args.duration,
+                   on_progress=None if args.quiet else progress_bar(sys.stderr))
+    w = log.wall_s
+    print(f"simulated {w['simulated']:.1f} s in {w['simulate']:.2f} s wall "
+          f"({w['simulated'] / w['simulate']:.0f}x real time; build {w['build']:.2f} s)")
+    started = time.perf_counter()
+    summary = write_results(out, loaded, log)
+    figures = write_figures(out, align(log, len(s.channels)), loaded)
+    print(f"wrote results in {time.perf_counter() - started:.1f} s")
+    for name, m in [("whole run", summary["whole_run"]), *summary["behaviours"].items()]:
+        if m is None:
+            print(f"  {name:>12}: not reached in this run")
+            continue
+        o = m["overall"]
+        print(f"  {name:>12}: RMS error {o['rms_tracking_error_deg']:.2f} deg, RMS exo torque "
+              f"{o['rms_exo_torque_nm']:.2f} N·m, RMS stimulation {o['rms_stimulation_us']:.1f} "
+              f"µs, mean fatigue {o['mean_fatigue']:.4f}")
+    print(f"results: {out.resolve()}")
+    for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
+              *[p.name for p in figures]]:
+        print(f"  {f}")
+    return 0
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    """Declare the command on the `hapc` parser."""
+    sim = sub.add_parser("simulate", help="simulate a scenario and write tables and figures",
+                         description="Simulate a scenario (a bundled name such as "
+                         "'high_low_error', or a path to a YAML file) and write ticks.csv, "
+                         "cycles.csv, summary.json, scenario.yaml and PNG figures.")
+    sim.add_argument("scenario", help="bundled scenario name or path to a scenario YAML file")
+    results_folder_arguments(sim, "results/<scenario>-<date-time>")
+    sim.add_argument("--duration", type=float, default=None,
+                     help="simulate only this many seconds (default: all the human's cycles)")
+    sim.set_defaults(run=cmd_simulate)

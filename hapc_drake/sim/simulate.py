@@ -1,0 +1,102 @@
+"""Assemble station + controller for a scenario, simulate it with progress, and return the
+100 Hz logs (pure data; writing files and figures is elsewhere)."""
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
+
+from hapc_drake.config.scenario import LoadedScenario
+from hapc_drake.controller import make_controller
+from hapc_drake.results.run_log import RunLog
+from hapc_drake.sim.station import make_sim_station
+
+LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
+                     "r_fesb", "exo.torque", "fes.pulse_width")
+LOGGED_STATION = ("sim.human_state", "sim.true_muscle_state")
+
+
+@dataclass
+class Assembled:
+    """The whole diagram with handles to its parts and loggers."""
+
+    diagram: Diagram
+    station: Diagram
+    controller: Diagram
+    logger: object  # VectorLogSink of all logged ports, multiplexed
+    layout: dict[str, slice]  # each logged port's rows in the logger's vector
+
+
+def assemble(loaded: LoadedScenario) -> Assembled:
+    """Station and controller wired by port name, with a 100 Hz logger on the telemetry."""
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_sim_station(loaded))
+    controller = builder.AddNamedSystem("controller", make_controller(loaded))
+    builder.Connect(station.GetOutputPort("joint.position"),
+                    controller.GetInputPort("joint.position"))
+    for name in ("exo.torque", "fes.pulse_width"):
+        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
+    period = 1.0 / loaded.scenario.controller.rate_hz
+    ports = [system.GetOutputPort(name) for system, names in
+             ((controller, LOGGED_CONTROLLER), (station, LOGGED_STATION)) for name in names]
+    # One logger on a multiplexer of every logged port: one publish event per tick.
+    mux = builder.AddNamedSystem("telemetry", Multiplexer([p.size() for p in ports]))
+    for i, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    logger = LogVectorOutput(mux.get_output_port(), builder, period)
+    layout = {}
+    start = 0
+    for name, port in zip((*LOGGED_CONTROLLER, *LOGGED_STATION), ports, strict=True):
+        layout[name] = slice(start, start + port.size())
+        start += port.size()
+    diagram = builder.Build()
+    return Assembled(diagram, station, controller, logger, layout)
+
+
+ProgressCallback = Callable[[float, float], None]  # (fraction done, wall seconds so far)
+
+
+def run_duration(loaded: LoadedScenario, schedule_duration: float,
+                 duration_s: float | None = None) -> float:
+    """Seconds to simulate: `duration_s`, else the scenario's `duration_s`, else all the human's
+    cycles."""
+    if duration_s is not None:
+        return duration_s
+    return loaded.scenario.duration_s or schedule_duration
+
+
+def simulate(loaded: LoadedScenario, duration_s: float | None = None,
+             on_progress: ProgressCallback | None = None) -> RunLog:
+    """Run the scenario (see `run_duration`) and return the logs; wall_s has 'build'
+    (diagram and first tick: startup), 'simulate' and 'simulated' (s)."""
+    t0 = time.perf_counter()
+    parts = assemble(loaded)
+    human = parts.station.GetSubsystemByName("human")
+    end = run_duration(loaded, human.schedule.duration, duration_s)
+    simulator = Simulator(parts.diagram)
+    context = simulator.get_mutable_context()
+    plant = parts.station.GetSubsystemByName("plant")
+    q0, v0, _ = human.intention(0.0, 0)  # the station keeps the plant's dofs in joint order
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context),
+                                    np.concatenate([q0, v0]))
+    simulator.Initialize()
+    # The first tick loads the numba-compiled kernels from their disk cache (startup).
+    simulator.AdvanceTo(min(end, 1.0 / loaded.scenario.controller.rate_hz))
+    t1 = time.perf_counter()
+    chunk = max(1.0, end / 100)
+    t = simulator.get_context().get_time()
+    while t < end - 1e-9:
+        t = min(end, t + chunk)
+        simulator.AdvanceTo(t)
+        if on_progress is not None:
+            on_progress(t / end, time.perf_counter() - t1)
+    t2 = time.perf_counter()
+    log = parts.logger.FindLog(context)
+    data = log.data()
+    signals = {name: data[rows].T.copy() for name, rows in parts.layout.items()}
+    return RunLog(time=log.sample_times().copy(), signals=signals,
+                  wall_s={"build": t1 - t0, "simulate": t2 - t1, "simulated": end})

@@ -1,1 +1,0 @@
-"""One Drake LeafSystem per agent (controller side and simulated-subject side)."""
