@@ -24,16 +24,18 @@ class VectorLayout:
         for part, size in sizes.items():
             if size < 0:
                 raise ValueError(f"layout {name}: part {part!r} has a negative size {size}")
+            if hasattr(type(self), part) or part in ("name", "size"):
+                raise ValueError(f"layout {name}: part name {part!r} is reserved")
             self._slices[part] = slice(start, start + size)
             start += size
         self.size = start
+        # Plain attributes, so `LAYOUT.part` costs what any attribute does (read every tick).
+        self.__dict__.update(self._slices)
 
     def __getattr__(self, part: str) -> slice:
-        try:
-            return self.__dict__["_slices"][part]
-        except KeyError:
-            raise AttributeError(f"layout {self.__dict__.get('name')!r} has no part {part!r} "
-                                 f"(parts: {', '.join(self.__dict__['_slices'])})") from None
+        """Only reached for a part the layout does not have."""
+        raise AttributeError(f"layout {self.__dict__.get('name')!r} has no part {part!r} "
+                             f"(parts: {', '.join(self.__dict__.get('_slices', {}))})")
 
     @property
     def parts(self) -> Mapping[str, slice]:

@@ -67,9 +67,9 @@ class ExoController(LeafSystem):
         # discrete_state starts as a copy of the current state: update it in place.
         T, M = EXO_TELEMETRY, EXO_MEMORY
         gait = self._gait.Eval(context)
-        torque = discrete_state.get_mutable_vector(self._torque).get_mutable_value()
-        tel = discrete_state.get_mutable_vector(self._tel).get_mutable_value()
-        mem = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
+        torque = discrete_state.get_mutable_value(self._torque)
+        tel = discrete_state.get_mutable_value(self._tel)
+        mem = discrete_state.get_mutable_value(self._memory)
         K, sum_sq, count = tel[T.stiffness], mem[M.sum_sq], mem[M.count]
         cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
         ended = [cycles[0] > seen[0], cycles[1] > seen[1]]

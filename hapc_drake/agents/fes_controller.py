@@ -91,10 +91,10 @@ class FesController(LeafSystem):
         # discrete_state starts as a copy of the current state: update it in place.
         b, m, T, M = self._bank, self._model, self.telemetry_layout, self.memory_layout
         gait = self._gait.Eval(context)
-        pw = discrete_state.get_mutable_vector(self._pw).get_mutable_value()
-        mu = discrete_state.get_mutable_vector(self._mu).get_mutable_value()
-        tel = discrete_state.get_mutable_vector(self._tel).get_mutable_value()
-        mem = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
+        pw = discrete_state.get_mutable_value(self._pw)
+        mu = discrete_state.get_mutable_value(self._mu)
+        tel = discrete_state.get_mutable_value(self._tel)
+        mem = discrete_state.get_mutable_value(self._memory)
         gamma, sum_sq, count = tel[T.gamma], mem[M.sum_sq], mem[M.count]
         cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
         ended = [cycles[0] > seen[0], cycles[1] > seen[1]]

@@ -28,8 +28,8 @@ class GaitFSM(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
-        gait = discrete_state.get_mutable_vector(self._gait).get_mutable_value()
-        memory = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
+        gait = discrete_state.get_mutable_value(self._gait)
+        memory = discrete_state.get_mutable_value(self._memory)
         gait_step(self._tracking.Eval(context)[TRACKING.progress], self._stance,
                   gait[GAIT.phase], gait[GAIT.cycle], memory[GAIT_MEMORY.s_prev],
                   memory[GAIT_MEMORY.armed])

@@ -50,7 +50,7 @@ class PathTracker(LeafSystem):
                               y[TRACKING.err], y[TRACKING.progress], y[TRACKING.segment])
 
     def _remember(self, context, discrete_state) -> None:
-        log = discrete_state.get_mutable_vector(self._log).get_mutable_value()
+        log = discrete_state.get_mutable_value(self._log)
         tracking = self._out.Eval(context)
         measured = slice(TRACKING.ref.start, TRACKING.progress.stop)  # all but the segment
         log[measured] = tracking[measured]

@@ -44,13 +44,13 @@ class FesMuscles(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
         b, t, m, S = self._bank, self._tables, self._model, self.true_layout
-        true = discrete_state.get_mutable_vector(self._true).get_mutable_value()
+        true = discrete_state.get_mutable_value(self._true)
         muscles_tick(self._pw_in.Eval(context), self._q.Eval(context), self._v.Eval(context),
                      b.cap, b.u_thr, b.u_sat, b.mu_min, b.t_fat, b.t_rec, m.rho, m.dt, m.coef,
                      b.joint, t.start, t.step, t.capacity, t.velocity_gain,
-                     discrete_state.get_mutable_vector(self._delivered).get_mutable_value(),
+                     discrete_state.get_mutable_value(self._delivered),
                      true[S.activation], true[S.fitness], true[S.adot],
-                     discrete_state.get_mutable_vector(self._torque).get_mutable_value())
+                     discrete_state.get_mutable_value(self._torque))
 
 
 @jit

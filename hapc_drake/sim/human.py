@@ -55,8 +55,8 @@ class Human(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
-        state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
-        torque = discrete_state.get_mutable_vector(self._torque).get_mutable_value()
+        state = discrete_state.get_mutable_value(self._state)
+        torque = discrete_state.get_mutable_value(self._torque)
         phase, cycle = state[PHASE], int(state[CYCLE])
         sched = self._schedule
         b = int(sched.behaviour[cycle])
