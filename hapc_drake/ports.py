@@ -39,8 +39,13 @@ STATION_OUTPUTS = {"joint.position": N_JOINTS, "joint.velocity": N_JOINTS,
 
 @dataclass(frozen=True)
 class StationFault:
-    """The station's latest fault (abstract port station.fault); code "none" when healthy."""
+    """The station's latest fault (abstract port station.fault); code "none" when healthy.
+
+    `channel` is the stimulation channel of an electrode error (or the offending element of a
+    non-finite signal), else None. The codes are listed in hapc_drake.rig.safety.
+    """
 
     code: str = "none"
     message: str = ""
     time_s: float = 0.0
+    channel: int | None = None

@@ -79,7 +79,7 @@ def test_unknown_top_level_key(tmp_path):
     allowed = ", ".join(f.name for f in dc.fields(Scenario))
     assert allowed == ("name, description, subject, seed, duration_s, channels, variants, "
                        "reported_changes_percent, controller, human, plant, "
-                       "true_muscle_overrides")
+                       "true_muscle_overrides, rig")
     assert_config_error(path, "bogus", f"unknown key; allowed keys here: {allowed}")
 
 

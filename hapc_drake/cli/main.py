@@ -1,5 +1,6 @@
 """The `hapc` command line: assembles the commands each concern declares (simulate, compare,
-bench, scenarios, protocol identify, identify) and turns their errors into one line + exit 2."""
+rig, report, bench, scenarios, protocol identify, identify) and turns their errors into one
+line and exit code 2."""
 
 import argparse
 import sys
@@ -11,9 +12,10 @@ from hapc_drake.comparison import command as comparison_command
 from hapc_drake.config import command as config_command
 from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.identification import command as identification_command
+from hapc_drake.rig import command as rig_command
 from hapc_drake.sim import command as sim_command
 
-COMMANDS = (sim_command, comparison_command, bench_command, config_command,
+COMMANDS = (sim_command, comparison_command, rig_command, bench_command, config_command,
             identification_command)
 
 

@@ -82,6 +82,47 @@ class PlantConfig:
 
 
 @dc.dataclass
+class StimulatorConfig:
+    """The RehaMove3 (ScienceMode 3 low level over USB serial) and its pulses.
+
+    `channel_map[i]` is the device channel (0 red, 1 blue, 2 black, 3 white) of the scenario's
+    i-th channel (default: in order). Every scenario channel gets one biphasic,
+    charge-balanced pulse (+I for the width, `gap_us` at 0 mA, −I for the width) at the
+    controller's `stim_frequency_hz`; the width is the controller's, clamped to the subject's
+    `pw_cap_us`. Stimulation ramps in over `ramp_s` after the start.
+    """
+
+    port: str = "/dev/ttyUSB0"
+    current_ma: float = 25.0
+    current_cap_ma: float = 40.0
+    gap_us: int = 100
+    ramp_s: float = 2.0
+    channel_map: list[int] = dc.field(default_factory=list)
+
+
+@dc.dataclass
+class ExoConfig:
+    """The Exo-H3 on its CAN bus (python-can interface and channel)."""
+
+    interface: str = "pcan"
+    channel: str = "PCAN_USBBUS1"
+    stale_after_s: float = 0.030
+    range_margin_deg: float = 5.0
+
+
+@dc.dataclass
+class RigConfig:
+    """The rig session: its devices, which of them `hapc rig` emulates by default (`exo`,
+    `stimulator`; an emulated exoskeleton's legs are the simulated subject of this scenario),
+    and how many consecutive missed deadlines the watchdog tolerates (0: none)."""
+
+    stimulator: StimulatorConfig = dc.field(default_factory=StimulatorConfig)
+    exo: ExoConfig = dc.field(default_factory=ExoConfig)
+    emulate: list[str] = dc.field(default_factory=list)
+    deadline_misses_allowed: int = 0
+
+
+@dc.dataclass
 class Scenario:
     """A whole simulation or rig session description.
 
@@ -102,6 +143,7 @@ class Scenario:
     human: HumanConfig = dc.field(default_factory=HumanConfig)
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
     true_muscle_overrides: dict[str, dict[str, float]] = dc.field(default_factory=dict)
+    rig: RigConfig = dc.field(default_factory=RigConfig)
 
 
 @dc.dataclass
@@ -190,6 +232,42 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     ratio = (1.0 / s.controller.rate_hz) / s.plant.time_step_s
     p.require(abs(ratio - round(ratio)) < 1e-9, "time_step_s",
               "an integer fraction of the controller period", s.plant.time_step_s)
+
+
+EMULATED_DEVICES = ("exo", "stimulator")
+RIG_CHANNELS = 4  # the RehaMove3's channels
+RIG_MAX_CURRENT_MA = 130.0  # the RehaMove3's current source
+CAN_INTERFACES = ("pcan", "socketcan", "virtual")
+
+
+def validate_rig(s: Scenario, file: Path) -> None:
+    """Range checks of the `rig` block; a rig session runs them before anything else (a
+    simulation ignores the block, so its 8 simulated channels need no RehaMove3)."""
+    r = Checker(file).at("rig")
+    st = r.at("stimulator")
+    st.require(bool(s.rig.stimulator.port), "port", "a serial device path, e.g. /dev/ttyUSB0")
+    st.in_range(s.rig.stimulator, "current_cap_ma", 1.0, RIG_MAX_CURRENT_MA)
+    st.require(0 < s.rig.stimulator.current_ma <= s.rig.stimulator.current_cap_ma,
+               "current_ma", f"in (0, current_cap_ma = {s.rig.stimulator.current_cap_ma}] mA",
+               s.rig.stimulator.current_ma)
+    st.in_range(s.rig.stimulator, "gap_us", 0, 1000)
+    st.in_range(s.rig.stimulator, "ramp_s", 0.0, 60.0)
+    mapping = s.rig.stimulator.channel_map
+    st.require(len(s.channels) <= RIG_CHANNELS, "channel_map",
+               f"at most {RIG_CHANNELS} scenario channels on a RehaMove3", s.channels)
+    st.require(not mapping or (len(mapping) == len(s.channels) and len(set(mapping)) ==
+                               len(mapping) and all(0 <= c < RIG_CHANNELS for c in mapping)),
+               "channel_map", f"one distinct device channel 0-{RIG_CHANNELS - 1} per scenario "
+               f"channel ({len(s.channels)})", mapping)
+    ex = r.at("exo")
+    ex.one_of(s.rig.exo, "interface", CAN_INTERFACES)
+    ex.require(bool(s.rig.exo.channel), "channel", "a CAN channel name, e.g. PCAN_USBBUS1")
+    ex.in_range(s.rig.exo, "stale_after_s", 0.011, 0.5)
+    ex.in_range(s.rig.exo, "range_margin_deg", 0.0, 30.0)
+    for i, device in enumerate(s.rig.emulate):
+        r.require(device in EMULATED_DEVICES, f"emulate[{i}]", f"one of {list(EMULATED_DEVICES)}",
+                  device)
+    r.in_range(s.rig, "deadline_misses_allowed", 0, 100)
 
 
 def load_scenario(name_or_path: str) -> LoadedScenario:

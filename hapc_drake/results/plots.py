@@ -9,16 +9,16 @@ matplotlib.use("Agg")  # files only; no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hapc_drake.controller.reference_path import default_path  # noqa: E402
-from hapc_drake.results.tables import Ticks  # noqa: E402
 from hapc_drake.config.scenario import LoadedScenario  # noqa: E402
 from hapc_drake.config.subject import channel_side  # noqa: E402
+from hapc_drake.controller.reference_path import default_path  # noqa: E402
 from hapc_drake.ports import (  # noqa: E402
     JOINT_NAMES,
     JOINTS_OF_LEG,
     PHASES,
     joint_phase_entry,
 )
+from hapc_drake.results.tables import Ticks  # noqa: E402
 
 LEG = "right"  # the paper shows one leg; the other follows the same pattern
 

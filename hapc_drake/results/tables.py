@@ -48,14 +48,18 @@ class Ticks:
     behaviour: np.ndarray  # human behaviour index per tick
 
 
-def align(log: RunLog, k: int) -> Ticks:
-    """The logs as per-tick tables (see Ticks)."""
-    s = {name: values[1:] for name, values in log.signals.items()}
+def ticks_from_signals(time: np.ndarray, s: dict[str, np.ndarray], k: int) -> Ticks:
+    """Per-tick tables from logged port values (rows = ticks). The simulation's sim.* signals
+    are optional: without them (the rig) the true fitness is unknown (NaN) and the behaviour
+    is 0."""
     tracking, fes_tel, exo_tel, gait = (s["tracking"], s["fes.telemetry"], s["exo.telemetry"],
                                         s["gait"])
     F, X = fes_telemetry_layout(k), EXO_TELEMETRY
+    n = len(time)
+    true = s.get("sim.true_muscle_state")
+    human = s.get("sim.human_state")
     return Ticks(
-        time=log.time[1:],
+        time=time,
         q=tracking[:, TRACKING.ref] - tracking[:, TRACKING.err],
         q_ref=tracking[:, TRACKING.ref],
         err=tracking[:, TRACKING.err],
@@ -63,7 +67,8 @@ def align(log: RunLog, k: int) -> Ticks:
         pulse_width=s["fes.pulse_width"],
         activation=fes_tel[:, F.activation],
         fitness=s["fes.fitness"],
-        true_fitness=s["sim.true_muscle_state"][:, true_state_layout(k).fitness],
+        true_fitness=(np.full((n, k), np.nan) if true is None
+                      else true[:, true_state_layout(k).fitness]),
         gamma=fes_tel[:, F.gamma].reshape(-1, len(PHASES), k),
         stiffness=exo_tel[:, X.stiffness],
         rms_exo=exo_tel[:, X.rms],
@@ -71,8 +76,15 @@ def align(log: RunLog, k: int) -> Ticks:
         r_fesb=s["r_fesb"][:, 0],
         phase=gait[:, GAIT.phase],
         cycle=gait[:, GAIT.cycle],
-        behaviour=s["sim.human_state"][:, HUMAN_STATE.behaviour][:, 0].astype(int),
+        behaviour=(np.zeros(n, dtype=int) if human is None
+                   else human[:, HUMAN_STATE.behaviour][:, 0].astype(int)),
     )
+
+
+def align(log: RunLog, k: int) -> Ticks:
+    """The simulation's logs as per-tick tables (see Ticks; the first logged row, the state
+    before any tick, is dropped)."""
+    return ticks_from_signals(log.time[1:], {n: v[1:] for n, v in log.signals.items()}, k)
 
 
 def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarray]]:
@@ -94,9 +106,9 @@ def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarra
     return header, columns
 
 
-def cycle_rows(t: Ticks, channels: list[str]) -> tuple[list[str], list[list]]:
-    """One row per completed gait cycle per leg: the K and γ used during it and the normalised
-    RMS errors the ILC laws received at its end (so the next row holds what the laws give)."""
+def cycle_header(channels: list[str]) -> tuple[list[str], dict[str, list], list[str]]:
+    """Header of cycles.csv, the (channel index, muscle group) of each leg's channels, and the
+    muscle groups in column order."""
     header = ["leg", "cycle", "t_start", "t_end"]
     for joint in JOINT_KINDS:
         for phase in PHASES:
@@ -106,24 +118,40 @@ def cycle_rows(t: Ticks, channels: list[str]) -> tuple[list[str], list[list]]:
                     if channel_side(c) == leg] for leg in LEGS}
     group_names = sorted({g for leg in LEGS for _, g in groups[leg]})
     header += [f"gamma_{g}_{phase}" for g in group_names for phase in PHASES]
+    return header, groups, group_names
+
+
+def cycle_row(t: Ticks, leg_index: int, z: int, t_start: float, end: int,
+              groups: dict[str, list], group_names: list[str]) -> list:
+    """The row of the leg's cycle z, which ended at tick `end` (the first tick of the next
+    cycle): K and γ of tick end − 1 (used during the cycle), the RMS errors of tick end + 1
+    (what the laws received at its end)."""
+    leg = LEGS[leg_index]
+    used, learned = end - 1, end + 1
+    row = [leg, z, round(float(t_start), 3), round(float(t.time[end]), 3)]
+    for kind_index in range(len(JOINT_KINDS)):
+        j = JOINTS_OF_LEG[leg_index][kind_index]
+        for phase_index in range(len(PHASES)):
+            e = joint_phase_entry(phase_index, j)
+            row += [t.stiffness[used, e], t.rms_exo[learned, e], t.rms_fes[learned, e]]
+    gamma = {g: t.gamma[used, :, m] for m, g in groups[leg]}
+    for g in group_names:
+        row += list(gamma[g]) if g in gamma else ["", ""]
+    return row
+
+
+def cycle_rows(t: Ticks, channels: list[str]) -> tuple[list[str], list[list]]:
+    """One row per completed gait cycle per leg: the K and γ used during it and the normalised
+    RMS errors the ILC laws received at its end (so the next row holds what the laws give)."""
+    header, groups, group_names = cycle_header(channels)
     rows = []
-    for leg_index, leg in enumerate(LEGS):
+    for leg_index in range(len(LEGS)):
         ends = np.flatnonzero(np.diff(t.cycle[:, leg_index]) > 0) + 1  # first tick of next
         start = 0
         for z, end in enumerate(ends):
-            used, learned = end - 1, end + 1  # K/γ during the cycle; rms after the laws ran
-            if learned >= len(t.time):
+            if end + 1 >= len(t.time):
                 break
-            row = [leg, z, round(float(t.time[start]), 3), round(float(t.time[end]), 3)]
-            for kind_index in range(2):
-                j = JOINTS_OF_LEG[leg_index][kind_index]
-                for phase_index in range(len(PHASES)):
-                    e = joint_phase_entry(phase_index, j)
-                    row += [t.stiffness[used, e], t.rms_exo[learned, e], t.rms_fes[learned, e]]
-            gamma = {g: t.gamma[used, :, m] for m, g in groups[leg]}
-            for g in group_names:
-                row += list(gamma[g]) if g in gamma else ["", ""]
-            rows.append(row)
+            rows.append(cycle_row(t, leg_index, z, t.time[start], end, groups, group_names))
             start = end
     return header, rows
 
@@ -203,11 +231,17 @@ def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
     _write_csv(out / "cycles.csv", header, rows)
     result = summary(ticks, loaded, log.wall_s)
     (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_inputs(out, loaded, "hapc simulate")
+    return result
+
+
+def write_inputs(out: Path, loaded: LoadedScenario, command: str) -> None:
+    """scenario.yaml (resolved: every default filled in) and subject.yaml, so that the folder
+    reruns itself with `command DIR/scenario.yaml`."""
     scenario = loaded.scenario
     resolved = type(scenario)(**{**scenario.__dict__, "subject": "subject.yaml"})
     (out / "scenario.yaml").write_text(
-        f"# Resolved scenario (from {loaded.scenario_file}); rerun: hapc simulate "
+        f"# Resolved scenario (from {loaded.scenario_file}); rerun: {command} "
         f"{out / 'scenario.yaml'}\n" + yaml_dump_typed(resolved))
     (out / "subject.yaml").write_text(
         f"# Subject used (from {loaded.subject_file})\n" + yaml_dump_typed(loaded.subject))
-    return result

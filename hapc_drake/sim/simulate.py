@@ -5,7 +5,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
@@ -13,7 +12,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import make_controller
 from hapc_drake.results.run_log import RunLog
-from hapc_drake.sim.station import make_sim_station
+from hapc_drake.sim.station import make_sim_station, start_on_intention
 
 LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
                      "r_fesb", "exo.torque", "fes.pulse_width")
@@ -79,10 +78,7 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None,
     end = run_duration(loaded, human.schedule.duration, duration_s)
     simulator = Simulator(parts.diagram)
     context = simulator.get_mutable_context()
-    plant = parts.station.GetSubsystemByName("plant")
-    q0, v0, _ = human.intention(0.0, 0)  # the station keeps the plant's dofs in joint order
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context),
-                                    np.concatenate([q0, v0]))
+    start_on_intention(parts.station, context)
     simulator.Initialize()
     # The first tick loads the numba-compiled kernels from their disk cache (startup).
     simulator.AdvanceTo(min(end, 1.0 / loaded.scenario.controller.rate_hz))

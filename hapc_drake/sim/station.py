@@ -84,3 +84,13 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
     builder.ExportOutput(muscles.GetOutputPort("true_state"), "sim.true_muscle_state")
     builder.ExportOutput(muscles.GetOutputPort("torque"), "sim.fes_torque")
     return builder.Build()
+
+
+def start_on_intention(station: Diagram, root_context) -> None:
+    """Put the plant where the simulated patient intends to be at the start of their first
+    cycle (the plant's dofs are in joint order)."""
+    human = station.GetSubsystemByName("human")
+    plant = station.GetSubsystemByName("plant")
+    q0, v0, _ = human.intention(0.0, 0)
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(root_context),
+                                    np.concatenate([q0, v0]))

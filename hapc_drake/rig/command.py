@@ -1,0 +1,124 @@
+"""`hapc rig SCENARIO`: run the controller on the rig (or its emulators) at 100 Hz against the
+wall clock; `hapc report DIR`: remake a session's summary.json and figures from its folder."""
+
+import argparse
+import json
+from pathlib import Path
+
+from hapc_drake.cli.common import UsageError, prepare_out, results_folder_arguments
+from hapc_drake.rig.session import INJECTABLE, Injection
+
+EMULATE_CHOICES = ("both", "exo", "stimulator")
+
+
+def _emulated(args: argparse.Namespace, scenario_default: list[str]) -> set[str]:
+    if args.emulate is None:
+        return set(scenario_default)
+    return {"exo", "stimulator"} if args.emulate == "both" else {args.emulate}
+
+
+def print_timing(summary: dict) -> None:
+    """The real-time figures of a session, as the operator reads them."""
+    rig = summary["rig"]
+    t = rig["timing"]
+    print(f"ticks {t['ticks']} at {t['rate_hz']:g} Hz; latency p50 {t['latency_p50_ms']} ms, "
+          f"p99 {t['latency_p99_ms']} ms, max {t['latency_max_ms']} ms; jitter std "
+          f"{t['jitter_std_ms']} ms, max {t['jitter_max_ms']} ms")
+    print(f"missed deadlines: {t['missed_deadlines']}")
+    for f in rig["faults"]:
+        where = "" if f["channel"] is None else f" (channel {f['channel']})"
+        print(f"fault at {f['time_s']} s: {f['code']}{where}: {f['message']}; safe state in "
+              f"{f['to_safe_state_ms']} ms ({'; '.join(f['actions'])})")
+    for step in rig["shutdown"]:
+        error = f" FAILED: {step['error']}" if step["error"] else ""
+        print(f"shutdown: {step['step']} after {step['started_after_ms']} ms, took "
+              f"{step['duration_ms']} ms{error}")
+    print(f"session ended: {rig['ended']}")
+
+
+def cmd_rig(args: argparse.Namespace) -> int:
+    """Check everything, open (or emulate) the devices, run the session, report."""
+    from hapc_drake.config.scenario import load_scenario, validate_rig
+
+    loaded = load_scenario(args.scenario)
+    validate_rig(loaded.scenario, loaded.scenario_file)
+    if args.duration is not None and not (0.0 < args.duration <= 24 * 3600):
+        raise UsageError(f"--duration must be in (0, 86400] s (got {args.duration})")
+    try:
+        injections = tuple(Injection.parse(text) for text in args.inject)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+    emulate = _emulated(args, loaded.scenario.rig.emulate)
+    for injection in injections:
+        device = INJECTABLE[injection.kind][0]
+        if device is not None and device not in emulate:
+            raise UsageError(f"--inject {injection.kind}: needs an emulated {device} "
+                             f"(--emulate {device})")
+    out = prepare_out(args.out, f"{loaded.scenario.name}-rig", args.force)
+    from hapc_drake.results.tables import write_inputs
+    from hapc_drake.rig.session import run_session
+
+    write_inputs(out, loaded, "hapc rig")
+    s = loaded.scenario
+    print(f"rig session {s.name} ({loaded.scenario_file}), subject {loaded.subject.name}, "
+          f"controller {s.controller.variant}, channels {', '.join(s.channels)}; "
+          f"Ctrl-C stops (stimulation off first)")
+    summary = run_session(loaded, out, emulate=emulate, stimulator_port=args.stimulator_port,
+                          can_channel=args.can_channel, duration_s=args.duration,
+                          injections=injections, quiet=args.quiet)
+    print_timing(summary)
+    print(f"session: {out.resolve()}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Remake summary.json and the figures of a session folder from its files."""
+    from hapc_drake.config.scenario import load_scenario
+    from hapc_drake.rig.recording import write_session_report
+
+    folder = args.folder
+    if not (folder / "ticks.csv").is_file() or not (folder / "scenario.yaml").is_file():
+        raise FileNotFoundError(f"{folder}: not a rig session folder (needs ticks.csv and "
+                                "scenario.yaml)")
+    loaded = load_scenario(str(folder / "scenario.yaml"))
+    previous = folder / "summary.json"
+    rig = json.loads(previous.read_text()).get("rig", {}) if previous.is_file() else {}
+    rig.setdefault("ended", "unknown (no summary.json: the session did not end cleanly)")
+    try:
+        summary = write_session_report(folder, loaded, rig)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+    print(f"{folder / 'summary.json'}: {summary['whole_run']['duration_s']} s of ticks, cycles "
+          f"{summary['cycles_completed']}; figures remade")
+    return 0
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    """Declare `hapc rig` and `hapc report` on the `hapc` parser."""
+    rig = sub.add_parser(
+        "rig", help="run the controller on the rig (RehaMove3 + Exo-H3) or their emulators",
+        description="Run the scenario's controller on the rig at the controller rate against "
+        "the wall clock, with the watchdog and safety limits, and record the session "
+        "(ticks.csv, cycles.csv flushed every second; summary.json, figures at the end). "
+        "Ctrl-C or SIGTERM stops cleanly: Ll_stop first, then the exoskeleton motor-stopped.")
+    rig.add_argument("scenario", help="bundled scenario (rig, rig_emulated) or a YAML path")
+    rig.add_argument("--emulate", nargs="?", const="both", choices=EMULATE_CHOICES,
+                     default=None, help="emulate both devices (no value), or only `exo` or "
+                     "`stimulator` (default: the scenario's rig.emulate)")
+    rig.add_argument("--stimulator-port", default=None,
+                     help="the RehaMove3's serial device (default: rig.stimulator.port)")
+    rig.add_argument("--can-channel", default=None,
+                     help="the Exo-H3's CAN channel (default: rig.exo.channel)")
+    rig.add_argument("--duration", type=float, default=None,
+                     help="stop after this many seconds (default: the scenario's duration_s, "
+                     "else until Ctrl-C)")
+    rig.add_argument("--inject", action="append", default=[], metavar="KIND@S",
+                     help="inject a fault into an emulated device at S seconds (repeatable): "
+                     + "; ".join(f"{k}: {v[1]}" for k, v in INJECTABLE.items()))
+    results_folder_arguments(rig, "results/<scenario>-rig-<date-time>")
+    rig.set_defaults(run=cmd_rig)
+    report = sub.add_parser("report", help="remake a rig session's summary and figures",
+                            description="Read a rig session folder (ticks.csv, scenario.yaml) "
+                            "and write summary.json and the figures again, e.g. after a crash.")
+    report.add_argument("folder", type=Path, help="the session folder")
+    report.set_defaults(run=cmd_report)

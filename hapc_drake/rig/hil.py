@@ -1,0 +1,78 @@
+"""Hardware in the loop: the emulated Exo-H3's legs are the simulated subject of the scenario
+(plant, human and FES muscles of the simulation station), driven by the torque set-points the
+emulator received on the CAN bus and by the pulses the emulated RehaMove3 delivered."""
+
+import threading
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from hapc_drake.config.scenario import LoadedScenario
+from hapc_drake.rig.emulators.exo_h3 import LegsState
+from hapc_drake.sim.human import HUMAN_STATE
+from hapc_drake.sim.station import make_sim_station, start_on_intention
+
+
+class DeliveredPulses:
+    """The pulses a stimulator emulator put out, as the widths (µs) each scenario channel is
+    receiving now: a channel whose last pulse is older than `hold_s` receives 0."""
+
+    def __init__(self, device_channel: list[int], hold_s: float,
+                 clock=time.monotonic):
+        self._channel = {d: i for i, d in enumerate(device_channel)}
+        self._width = np.zeros(len(device_channel))
+        self._when = np.full(len(device_channel), -np.inf)
+        self._hold, self._clock = hold_s, clock
+        self._lock = threading.Lock()
+
+    def on_pulse(self, device_channel: int, width_us: float, current_ma: float) -> None:
+        """The emulator's pulse callback."""
+        i = self._channel.get(device_channel)
+        if i is not None:
+            with self._lock:
+                self._width[i], self._when[i] = width_us, self._clock()
+
+    def widths_us(self) -> np.ndarray:
+        """What each channel receives now (µs)."""
+        with self._lock:
+            return np.where(self._clock() - self._when <= self._hold, self._width, 0.0)
+
+
+class SimulatedLegs:
+    """The Exo-H3 emulator's `Legs`: one simulation-station step per status period.
+
+    Foot switches: both switches of a foot read pressed while the patient's own gait phase
+    for that leg is in stance (the left leg half a cycle behind)."""
+
+    def __init__(self, loaded: LoadedScenario, pulses: DeliveredPulses | None):
+        self._station = make_sim_station(loaded)
+        self._simulator = Simulator(self._station)
+        self._context = self._simulator.get_mutable_context()
+        start_on_intention(self._station, self._context)
+        self._station_context = self._station.GetMyContextFromRoot(self._context)
+        self._pulses = pulses
+        self._k = len(loaded.scenario.channels)
+        self._stance = loaded.scenario.controller.stance_fraction
+        self._torque_port = self._station.GetInputPort("exo.torque")
+        self._pw_port = self._station.GetInputPort("fes.pulse_width")
+        self._torque_port.FixValue(self._station_context, np.zeros(4))
+        self._pw_port.FixValue(self._station_context, np.zeros(self._k))
+        self._q = self._station.GetOutputPort("joint.position")
+        self._v = self._station.GetOutputPort("joint.velocity")
+        self._applied = self._station.GetOutputPort("exo.torque_measured")
+        self._human = self._station.GetOutputPort("sim.human_state")
+        self._simulator.Initialize()
+
+    def step(self, torque_nm: np.ndarray, dt_s: float) -> LegsState:
+        """Advance the simulated subject by dt_s under the exo torque and the delivered pulses."""
+        self._torque_port.FixValue(self._station_context, np.asarray(torque_nm, dtype=float))
+        if self._pulses is not None:
+            self._pw_port.FixValue(self._station_context, self._pulses.widths_us())
+        self._simulator.AdvanceTo(self._context.get_time() + dt_s)
+        c = self._station_context
+        phase = self._human.Eval(c)[HUMAN_STATE.phase][0]
+        stance = [phase % 1.0 < self._stance, (phase + 0.5) % 1.0 < self._stance]
+        return LegsState(self._q.Eval(c).copy(), self._v.Eval(c).copy(),
+                         self._applied.Eval(c).copy(),
+                         (stance[0], stance[0], stance[1], stance[1]))

@@ -1,0 +1,185 @@
+"""A rig session's recording: ticks.csv and cycles.csv with the columns of `hapc simulate` plus
+the rig's own (timing, faults, what the devices received and delivered, the controller's K, γ
+and ILC errors, so the figures can be remade from the folder), written while the session runs
+and flushed at least once a second; and the summary and figures made from the folder."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from hapc_drake.config.scenario import LoadedScenario
+from hapc_drake.ports import JOINT_NAMES, LEGS, N_JOINTS, PHASES, joint_phase_entry
+from hapc_drake.results.tables import (
+    Ticks,
+    cycle_header,
+    cycle_row,
+    metrics,
+    tick_table,
+    ticks_from_signals,
+)
+from hapc_drake.rig.recorder import IncrementalCsv
+
+# The controller's outputs and the station's a tick row is made of.
+CONTROLLER_SIGNALS = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
+                      "r_fesb", "exo.torque", "fes.pulse_width")
+STATION_SIGNALS = ("fes.delivered", "exo.torque_measured", "rig.exo_torque_sent")
+
+
+def rig_columns(channels: list[str]) -> list[str]:
+    """The columns a session adds after those of `hapc simulate`'s ticks.csv."""
+    per_joint_phase = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]  # phase-major
+    return (["tick", "lateness_ms", "latency_ms", "missed"]
+            + [f"exo_torque_sent_{j}" for j in JOINT_NAMES]
+            + [f"exo_torque_measured_{j}" for j in JOINT_NAMES]
+            + [f"pw_delivered_{m}" for m in channels]
+            + [f"K_{e}" for e in per_joint_phase] + [f"rms_exo_{e}" for e in per_joint_phase]
+            + [f"rms_fes_{e}" for e in per_joint_phase]
+            + [f"gamma_{m}_{p}" for p in PHASES for m in channels]
+            + ["fault", "fault_channel"])
+
+
+class SessionRecorder:
+    """Writes a session's ticks.csv and cycles.csv tick by tick (see module docstring)."""
+
+    def __init__(self, out: Path, loaded: LoadedScenario):
+        self._channels = list(loaded.scenario.channels)
+        self._k = len(self._channels)
+        self._ticks_csv: IncrementalCsv | None = None
+        self._cycles_header, self._groups, self._group_names = cycle_header(self._channels)
+        self._cycles_csv = IncrementalCsv(out / "cycles.csv", self._cycles_header)
+        self._out = out
+        self._recent: deque[tuple[float, dict]] = deque(maxlen=3)
+        self._start: list[float | None] = [None, None]  # t_start of each leg's current cycle
+        self._done = [0, 0]  # cycles completed per leg
+        self._pending: list[tuple[int, int, float]] = []  # (leg, cycle, t_start): row next tick
+        self.rows = 0
+
+    def append(self, time_s: float, signals: dict[str, np.ndarray], timing, fault) -> None:
+        """One tick: the logged ports' values (1-D each), the runner's timing, the fault."""
+        rows = {name: np.asarray(v, dtype=float)[None, :] for name, v in signals.items()}
+        t = ticks_from_signals(np.array([time_s]), rows, self._k)
+        header, columns = tick_table(t, self._channels)
+        if self._ticks_csv is None:
+            self._ticks_csv = IncrementalCsv(self._out / "ticks.csv",
+                                             header + rig_columns(self._channels))
+        values = [c[0].item() if isinstance(c[0], np.generic) else c[0] for c in columns]
+        values += [timing.n, 1e3 * timing.lateness_s, 1e3 * timing.latency_s, int(timing.missed)]
+        values += list(signals["rig.exo_torque_sent"]) + list(signals["exo.torque_measured"])
+        values += list(signals["fes.delivered"])
+        values += (list(t.stiffness[0]) + list(t.rms_exo[0]) + list(t.rms_fes[0])
+                   + list(t.gamma[0].ravel()))
+        values += [fault.code, "" if fault.channel is None else fault.channel]
+        self._ticks_csv.append([float(v) if isinstance(v, np.floating) else v for v in values])
+        self.rows += 1
+        self._cycles(time_s, rows, t)
+
+    def _cycles(self, time_s: float, rows: dict, t: Ticks) -> None:
+        """A cycle's row is complete one tick after its end (the laws' inputs show then)."""
+        self._recent.append((time_s, rows))
+        if self._pending:
+            window = self._window()  # [end − 1, end, end + 1]
+            for leg, z, t_start in self._pending:
+                self._cycles_csv.append(cycle_row(window, leg, z, t_start, 1, self._groups,
+                                                  self._group_names))
+            self._pending.clear()
+        for leg in range(len(LEGS)):
+            if self._start[leg] is None:
+                self._start[leg] = time_s
+            done = int(t.cycle[0, leg])
+            if done > self._done[leg]:
+                if len(self._recent) >= 2:
+                    self._pending.append((leg, self._done[leg], self._start[leg]))
+                self._done[leg], self._start[leg] = done, time_s
+
+    def _window(self) -> Ticks:
+        """The last three ticks as a table (the one before a cycle's end, its end, after)."""
+        times = np.array([r[0] for r in self._recent])
+        names = self._recent[0][1].keys()
+        stacked = {n: np.vstack([r[1][n] for r in self._recent]) for n in names}
+        return ticks_from_signals(times, stacked, self._k)
+
+    def close(self) -> None:
+        """Flush and close both files."""
+        for f in (self._ticks_csv, self._cycles_csv):
+            if f is not None and not f.closed:
+                f.close()
+
+
+def read_session_ticks(folder: Path, channels: list[str]) -> Ticks:
+    """A session's ticks.csv back as the per-tick table (every complete line; degrees → rad)."""
+    file = folder / "ticks.csv"
+    with file.open(newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        lines = [row for row in reader if len(row) == len(header)]
+    if not lines:
+        raise ValueError(f"{file}: no complete tick row")
+    col = {name: i for i, name in enumerate(header)}
+    data = list(zip(*lines, strict=True))
+
+    def num(name: str) -> np.ndarray:
+        if name not in col:
+            raise ValueError(f"{file}: column {name!r} missing; is this a rig session folder?")
+        return np.array(data[col[name]], dtype=float)
+
+    def stack(names: list[str], scale: float = 1.0) -> np.ndarray:
+        return np.column_stack([num(n) * scale for n in names]) if names else \
+            np.zeros((len(lines), 0))
+
+    rad = np.pi / 180.0
+    per_jp = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]
+    k = len(channels)
+    phase_index = {p: i for i, p in enumerate(PHASES)}
+    assert [joint_phase_entry(i, j) for i in range(len(PHASES)) for j in range(N_JOINTS)] == \
+        list(range(len(per_jp)))
+    return Ticks(
+        time=num("time"),
+        q=stack([f"q_{j}" for j in JOINT_NAMES], rad),
+        q_ref=stack([f"q_ref_{j}" for j in JOINT_NAMES], rad),
+        err=stack([f"err_{j}" for j in JOINT_NAMES], rad),
+        exo_torque=stack([f"exo_torque_{j}" for j in JOINT_NAMES]),
+        pulse_width=stack([f"pw_{m}" for m in channels]),
+        activation=stack([f"act_{m}" for m in channels]),
+        fitness=stack([f"fitness_{m}" for m in channels]),
+        true_fitness=np.full((len(lines), k), np.nan),
+        gamma=stack([f"gamma_{m}_{p}" for p in PHASES for m in channels]).reshape(
+            -1, len(PHASES), k),
+        stiffness=stack([f"K_{e}" for e in per_jp]),
+        rms_exo=stack([f"rms_exo_{e}" for e in per_jp]),
+        rms_fes=stack([f"rms_fes_{e}" for e in per_jp]),
+        r_fesb=num("r_fesb") * rad,
+        phase=np.column_stack([[phase_index[v] for v in data[col[f"phase_{leg}"]]]
+                               for leg in LEGS]).astype(float),
+        cycle=stack([f"cycle_{leg}" for leg in LEGS]),
+        behaviour=np.zeros(len(lines), dtype=int),
+    )
+
+
+def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict) -> dict:
+    """summary.json and the figures of a session, made from its folder's ticks.csv."""
+    from hapc_drake.results.plots import write_figures
+
+    channels = list(loaded.scenario.channels)
+    t = read_session_ticks(folder, channels)
+    whole_run = None
+    if len(t.time) >= 2:
+        whole_run = metrics(t, channels, np.ones(len(t.time), dtype=bool))
+        del whole_run["mean_true_fatigue"]  # only a simulated subject has a true muscle state
+    summary = {
+        "scenario": loaded.scenario.name,
+        "variant": loaded.scenario.controller.variant,
+        "units": {"rms_tracking_error_deg": "deg", "rms_exo_torque_nm": "N·m",
+                  "rms_stimulation_us": "µs", "mean_fatigue": "1 − μ (controller estimate)"},
+        "cycles_completed": {leg: int(t.cycle[-1, i]) for i, leg in enumerate(LEGS)},
+        "whole_run": whole_run,
+        "rig": rig_summary,
+    }
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if len(t.time) >= 2:
+        write_figures(folder, t, loaded)
+    return summary
