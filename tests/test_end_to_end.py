@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import assert_ilc_laws_hold
 
 from hapc_drake.config.data_files import scenarios_dir
 from hapc_drake.config.scenario import load_scenario
@@ -58,27 +59,9 @@ def test_files_and_tick_rate(run):
 def test_ilc_laws_hold_cycle_to_cycle(run):
     loaded, _, out, _, _ = run
     rows = read_csv(out / "cycles.csv")
-    groups = {c.rsplit("_", 1)[0] for c in loaded.scenario.channels}
-    checked = 0
     for leg in ("right", "left"):
-        mine = [r for r in rows if r["leg"] == leg]
-        assert len(mine) >= 2 * CYCLES - 2
-        for now, after in zip(mine[1:-1], mine[2:], strict=True):  # cycle 0 may be partial
-            for joint in ("hip", "knee"):
-                for phase in ("stance", "swing"):
-                    K = float(now[f"K_{joint}_{phase}"])
-                    rms = float(now[f"rms_exo_{joint}_{phase}"])
-                    assert float(after[f"K_{joint}_{phase}"]) == pytest.approx(
-                        PHI * K + (1 - PHI) * K0 * rms, rel=1e-5)
-            for group in groups:
-                joint = "hip" if group.startswith("hip") else "knee"
-                for phase in ("stance", "swing"):
-                    gamma = float(now[f"gamma_{group}_{phase}"])
-                    rms = float(now[f"rms_fes_{joint}_{phase}"])
-                    expected = min(1.0, max(0.0, PHI * gamma + (1 - PHI) * rms))
-                    assert float(after[f"gamma_{group}_{phase}"]) == pytest.approx(
-                        expected, rel=1e-5, abs=1e-9)
-            checked += 1
+        assert len([r for r in rows if r["leg"] == leg]) >= 2 * CYCLES - 2
+    checked = assert_ilc_laws_hold(rows, loaded.scenario.channels, PHI, K0)
     assert checked >= 2 * (2 * CYCLES - 3)
 
 

@@ -10,6 +10,10 @@ class UsageError(ValueError):
     """A command-line argument outside what is allowed."""
 
 
+class CommandError(RuntimeError):
+    """Something the command needs is not there (a device, a port); said in one line."""
+
+
 def progress_bar(stream):
     """A progress callback drawing one updating line on `stream` (a terminal)."""
     def show(fraction: float, elapsed: float) -> None:

@@ -7,7 +7,7 @@ import sys
 
 from hapc_drake import __version__
 from hapc_drake.bench import command as bench_command
-from hapc_drake.cli.common import UsageError
+from hapc_drake.cli.common import CommandError, UsageError
 from hapc_drake.comparison import command as comparison_command
 from hapc_drake.config import command as config_command
 from hapc_drake.config.typed_yaml import ConfigError
@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ConfigError, FileNotFoundError, FileExistsError, UsageError) as err:
+    except (ConfigError, FileNotFoundError, FileExistsError, UsageError, CommandError) as err:
         print(f"hapc: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

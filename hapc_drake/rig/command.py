@@ -5,7 +5,12 @@ import argparse
 import json
 from pathlib import Path
 
-from hapc_drake.cli.common import UsageError, prepare_out, results_folder_arguments
+from hapc_drake.cli.common import (
+    CommandError,
+    UsageError,
+    prepare_out,
+    results_folder_arguments,
+)
 from hapc_drake.rig.session import INJECTABLE, Injection
 
 EMULATE_CHOICES = ("both", "exo", "stimulator")
@@ -55,17 +60,23 @@ def cmd_rig(args: argparse.Namespace) -> int:
             raise UsageError(f"--inject {injection.kind}: needs an emulated {device} "
                              f"(--emulate {device})")
     out = prepare_out(args.out, f"{loaded.scenario.name}-rig", args.force)
-    from hapc_drake.results.tables import write_inputs
     from hapc_drake.rig.session import run_session
 
-    write_inputs(out, loaded, "hapc rig")
     s = loaded.scenario
     print(f"rig session {s.name} ({loaded.scenario_file}), subject {loaded.subject.name}, "
           f"controller {s.controller.variant}, channels {', '.join(s.channels)}; "
           f"Ctrl-C stops (stimulation off first)")
-    summary = run_session(loaded, out, emulate=emulate, stimulator_port=args.stimulator_port,
-                          can_channel=args.can_channel, duration_s=args.duration,
-                          injections=injections, quiet=args.quiet)
+    from hapc_drake.rig.devices.rehamove3 import RehaMove3Error
+    from hapc_drake.rig.transports.byte_stream import TransportError
+    from hapc_drake.rig.transports.can_bus import CanTransportError
+
+    try:
+        summary = run_session(loaded, out, emulate=emulate,
+                              stimulator_port=args.stimulator_port,
+                              can_channel=args.can_channel, duration_s=args.duration,
+                              injections=injections, quiet=args.quiet)
+    except (TransportError, CanTransportError, RehaMove3Error) as err:
+        raise CommandError(f"the rig's devices: {err}") from None
     print_timing(summary)
     print(f"session: {out.resolve()}")
     return 0

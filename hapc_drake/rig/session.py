@@ -21,6 +21,7 @@ from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import make_controller
 from hapc_drake.ports import STATION_INPUTS
+from hapc_drake.results.tables import write_inputs
 from hapc_drake.rig.drivers.timing import ACT_DELAY_S
 from hapc_drake.rig.recording import (
     CONTROLLER_SIGNALS,
@@ -132,14 +133,16 @@ def _status(t: float, signals: dict, stats: RunStats, fault) -> str:
 def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None = None,
                 stimulator_port: str | None = None, can_channel: str | None = None,
                 duration_s: float | None = None, injections: tuple[Injection, ...] = (),
-                quiet: bool = False, say: Callable[[str], None] = print) -> dict:
-    """Run one session into `out` (new or empty) and return its summary."""
+                quiet: bool = False, say: Callable[[str], None] = print,
+                devices: RigDevices | None = None) -> dict:
+    """Run one session into `out` (new or empty) and return its summary. The session owns
+    `devices` (default: opened here from the scenario and the arguments) and shuts them down."""
     s = loaded.scenario
     period = 1.0 / s.controller.rate_hz
-    warm_up(loaded)
-    say("opening the devices" + (f" (emulated: {', '.join(sorted(emulate))})" if emulate
-                                 else ""))
-    devices = open_devices(loaded, emulate, stimulator_port, can_channel)
+    if devices is None:
+        say("opening the devices" + (f" (emulated: {', '.join(sorted(emulate))})" if emulate
+                                     else ""))
+        devices = open_devices(loaded, emulate, stimulator_port, can_channel)
     supervisor = devices.supervisor
     stats = RunStats(period_s=period)
     recorder: SessionRecorder | None = None
@@ -147,6 +150,9 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
     pending = sorted(injections, key=lambda i: i.at_s)
     with stop_on_signals() as stop, shutdown_guard(devices.shutdown_steps()) as shutdown:
         try:
+            out.mkdir(parents=True, exist_ok=True)
+            write_inputs(out, loaded, "hapc rig")
+            warm_up(loaded)
             diagram, station, controller = assemble_rig(loaded, devices)
             exo = station.GetSubsystemByName("exo_h3")
             simulator = Simulator(diagram)
@@ -199,6 +205,7 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             if recorder is not None:
                 recorder.close()
     rig = {"ended": ended, "emulated": sorted(devices.emulated),
+           "t0_monotonic_s": stats.due_s[0] if stats.ticks else None,  # session time 0
            "timing": _timing(stats), "faults": supervisor.report(),
            "shutdown": [{"step": r.name, "started_after_ms": round(1e3 * r.started_after_s, 3),
                          "duration_ms": round(1e3 * r.duration_s, 3),

@@ -115,11 +115,13 @@ def open_devices(loaded: LoadedScenario, emulate: set[str] | None = None,
 
 
 class SupervisorFault(LeafSystem):
-    """Publishes the supervisor's fault on the abstract output `station.fault`."""
+    """Publishes the supervisor's fault on the abstract output `station.fault` (and keeps the
+    station's devices, see `rig_devices`)."""
 
-    def __init__(self, supervisor: RigSupervisor):
+    def __init__(self, devices: RigDevices):
         super().__init__()
-        self._supervisor = supervisor
+        self.devices = devices
+        self._supervisor = devices.supervisor
         self.DeclareAbstractOutputPort(
             "station.fault", lambda: AbstractValue.Make(StationFault()), self._calc,
             {self.time_ticket()})
@@ -149,7 +151,7 @@ def make_rig_station(loaded: LoadedScenario, devices: RigDevices) -> Diagram:
         frequency_hz=s.controller.stim_frequency_hz, device_channel=device_channels(loaded),
         cap_us=caps, current_ma=rig.stimulator.current_ma,
         current_cap_ma=rig.stimulator.current_cap_ma, ramp=ramp))
-    fault = builder.AddNamedSystem("fault", SupervisorFault(devices.supervisor))
+    fault = builder.AddNamedSystem("fault", SupervisorFault(devices))
     builder.ExportInput(exo.GetInputPort("exo.torque"), "exo.torque")
     builder.ExportInput(stim.GetInputPort("fes.pulse_width"), "fes.pulse_width")
     for name in ("joint.position", "joint.velocity", "exo.torque_measured"):
@@ -159,3 +161,8 @@ def make_rig_station(loaded: LoadedScenario, devices: RigDevices) -> Diagram:
     builder.ExportOutput(exo.GetOutputPort("exo.torque_sent"), "rig.exo_torque_sent")
     builder.ExportOutput(exo.GetOutputPort("exo.foot_switches"), "rig.foot_switches")
     return builder.Build()
+
+
+def rig_devices(station: Diagram) -> RigDevices:
+    """The devices of a rig station (to shut them down: `shutdown_steps`, then `close`)."""
+    return station.GetSubsystemByName("fault").devices

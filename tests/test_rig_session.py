@@ -1,0 +1,160 @@
+"""Whole rig sessions on the emulators (hardware in the loop on the simulated walker): the
+closed loop walks and adapts like the simulation, every injected fault ends in the safe
+state, an electrode error stops only its channel, and an exception still stops everything."""
+
+import csv
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from conftest import assert_ilc_laws_hold
+
+from hapc_drake.config.scenario import load_scenario
+from hapc_drake.results.tables import align
+from hapc_drake.rig.codecs.exo_h3_can import ControlType
+from hapc_drake.rig.session import Injection, run_session
+from hapc_drake.rig.station import open_devices
+from hapc_drake.sim.simulate import simulate
+
+SECONDS = 20.0
+
+
+def tolerant(loaded, misses: int):
+    """The scenario with a watchdog that tolerates `misses` consecutive missed deadlines (a
+    loaded CI machine must not end the walking test early; the fault tests keep 0)."""
+    rig = dataclasses.replace(loaded.scenario.rig, deadline_misses_allowed=misses)
+    return dataclasses.replace(loaded, scenario=dataclasses.replace(loaded.scenario, rig=rig))
+
+
+@pytest.fixture(scope="module")
+def loaded():
+    return load_scenario("rig_emulated")
+
+
+def read_csv(path):
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def walked(loaded, tmp_path_factory):
+    out = tmp_path_factory.mktemp("walk")
+    summary = run_session(tolerant(loaded, 50), out, duration_s=SECONDS, quiet=True)
+    return out, summary
+
+
+def test_twenty_seconds_of_emulated_walking_resemble_the_simulation(loaded, walked):
+    out, summary = walked
+    assert summary["rig"]["ended"] == "duration reached"
+    assert summary["rig"]["timing"]["ticks"] >= 0.95 * SECONDS * 100
+    ticks = read_csv(out / "ticks.csv")
+    assert len(ticks) == summary["rig"]["timing"]["ticks"]
+    sim = align(simulate(loaded, duration_s=SECONDS), len(loaded.scenario.channels))
+    rig_error = summary["whole_run"]["overall"]["rms_tracking_error_deg"]
+    sim_error = float(np.rad2deg(np.sqrt(np.mean(sim.err ** 2))))
+    assert 0.5 * sim_error < rig_error < 2.0 * sim_error
+    cycles = summary["cycles_completed"]
+    sim_cycles = sim.cycle[-1]
+    for leg, n in zip(("right", "left"), sim_cycles, strict=True):
+        assert abs(cycles[leg] - n) <= 2
+    # the adaptation runs: the stiffness falls from K0 and γ below 1, as in the simulation
+    rows = read_csv(out / "cycles.csv")
+    last = rows[-1]
+    assert float(last["K_knee_swing"]) < 340.0 and sim.stiffness[-1].min() < 340.0
+    assert min(float(last[f"gamma_{g}_{p}"]) for g in ("quadriceps", "hamstrings")
+               for p in ("stance", "swing")) < 1.0
+    assert assert_ilc_laws_hold(rows, loaded.scenario.channels) >= 20
+    # the stimulator's delivered pulses reached the simulated muscles: stimulation happened
+    assert summary["whole_run"]["overall"]["rms_stimulation_us"] > 10.0
+    assert max(float(r["pw_delivered_hamstrings_r"]) for r in ticks) > 0
+
+
+def test_session_folder_holds_the_results_and_timing(walked):
+    out, summary = walked
+    for name in ("ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
+                 "fig3_adaptation.png", "path.png", "joints.png"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "summary.json").read_text()) == summary
+    timing = summary["rig"]["timing"]
+    assert timing["latency_p50_ms"] <= timing["latency_p99_ms"] <= timing["latency_max_ms"]
+    assert timing["rate_hz"] == 100.0
+    row = read_csv(out / "ticks.csv")[-1]
+    for column in ("tick", "latency_ms", "lateness_ms", "missed", "fault", "K_right_knee_swing",
+                   "gamma_hamstrings_r_swing", "exo_torque_sent_right_knee",
+                   "pw_delivered_quadriceps_l"):
+        assert column in row
+    assert [s["step"] for s in summary["rig"]["shutdown"]] == [
+        "Ll_stop", "exo motor-stopped", "close devices"]
+
+
+FAULTS = [  # injected kind, the fault it must end in, the longest time to detect it (s)
+    ("exo-silence", "stale_exo", 0.045),
+    ("exo-late", "stale_exo", 0.06),
+    ("exo-corrupt", "transport_error", 0.03),
+    ("stimulator-silence", "transport_error", 0.30),
+    ("stimulator-garbage", "transport_error", 0.10),
+    ("slow-tick", "deadline_missed", 0.03),
+]
+
+
+@pytest.mark.parametrize(("kind", "code", "within_s"), FAULTS)
+def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code, within_s):
+    devices = open_devices(loaded)
+    stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
+    summary = run_session(loaded, tmp_path / "s", duration_s=3.0, quiet=True, devices=devices,
+                          injections=(Injection(kind, 1.0),))
+    rig = summary["rig"]
+    assert rig["ended"] == f"safe state after {code}"
+    fault = rig["faults"][0]
+    assert fault["code"] == code
+    assert 1.0 <= fault["time_s"] <= 1.0 + within_s + 0.011
+    assert fault["to_safe_state_ms"] < 10.0  # the safe actions were issued within the tick
+    assert fault["actions"] == ["no further pulses, Ll_stop sent", "exo motor-stopped"]
+    assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
+    ticks = read_csv(tmp_path / "s" / "ticks.csv")
+    after = [r for r in ticks if float(r["time"]) > fault["time_s"] + 0.011]
+    assert all(float(r[f"exo_torque_sent_{j}"]) == 0.0 for r in after
+               for j in ("right_hip", "right_knee", "left_hip", "left_knee"))
+    t0 = rig["t0_monotonic_s"]  # the pulses' clock at session time 0
+    assert not [p for p in stim.pulses() if p.time_s - t0 > fault["time_s"] + 0.011]
+    if kind != "stimulator-silence":  # a silent stimulator cannot acknowledge anything
+        assert not stim.initialised  # Ll_stop reached it: high voltage off
+
+
+def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
+    devices = open_devices(loaded)
+    stim = devices.emulated["stimulator"]
+    summary = run_session(tolerant(loaded, 50), tmp_path / "s", duration_s=4.0, quiet=True,
+                          devices=devices, injections=(Injection("electrode", 1.5, channel=1),))
+    assert summary["rig"]["ended"] == "duration reached"
+    faults = summary["rig"]["faults"]
+    assert [(f["code"], f["channel"]) for f in faults] == [("electrode_error", 1)]
+    t0 = summary["rig"]["t0_monotonic_s"]
+    later = [p for p in stim.pulses() if p.time_s - t0 > faults[0]["time_s"] + 0.011]
+    assert later and not [p for p in later if p.channel == 1]
+    ticks = read_csv(tmp_path / "s" / "ticks.csv")
+    assert ticks[-1]["fault"] == "electrode_error" and ticks[-1]["fault_channel"] == "1"
+
+
+def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, tmp_path,
+                                                                       monkeypatch):
+    devices = open_devices(loaded)
+    stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
+    import hapc_drake.rig.session as session
+
+    calls = {"n": 0}
+    real = session.SessionRecorder.append
+
+    def failing(self, *args):
+        calls["n"] += 1
+        if calls["n"] == 150:
+            raise RuntimeError("a bug in the recording")
+        return real(self, *args)
+
+    monkeypatch.setattr(session.SessionRecorder, "append", failing)
+    with pytest.raises(RuntimeError, match="a bug in the recording"):
+        run_session(loaded, tmp_path / "s", duration_s=5.0, quiet=True, devices=devices)
+    assert not stim.initialised  # Ll_stop arrived
+    assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
+    assert len(read_csv(tmp_path / "s" / "ticks.csv")) == 149  # flushed on the way out
