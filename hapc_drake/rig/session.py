@@ -4,6 +4,7 @@ faults (emulated devices only) and the shutdown path that runs however the sessi
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -191,9 +192,17 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                     sys.stderr.write(_status(t, signals, stats, fault))
                     sys.stderr.flush()
 
-            run_realtime(step, period, duration_s or s.duration_s,
-                         should_stop=lambda: supervisor.tripped, on_tick_end=tick_end,
-                         stats=stats)
+            # Everything built so far lives for the session: take it out of the collector's
+            # view, so a full collection (35 ms with Drake, numba and matplotlib loaded, seen
+            # at 18 s into a session) cannot stall a tick.
+            gc.collect()
+            gc.freeze()
+            try:
+                run_realtime(step, period, duration_s or s.duration_s,
+                             should_stop=lambda: supervisor.tripped, on_tick_end=tick_end,
+                             stats=stats)
+            finally:
+                gc.unfreeze()
             if supervisor.tripped:
                 ended = f"safe state after {supervisor.watchdog.fault.code}"
         except BaseException as err:

@@ -26,6 +26,7 @@ import contextlib
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
@@ -43,6 +44,8 @@ from hapc_drake.rig.codecs.exo_h3_can import (
     Side,
 )
 from hapc_drake.rig.transports.can_bus import open_bus
+
+HISTORY = 100_000  # received commands the emulator keeps, newest last
 
 #: The H3's joint ranges in our 4-joint order (rad): hip −30…105°, knee −5…105°.
 ANGLE_MIN_RAD = np.deg2rad([-30.0, -5.0, -30.0, -5.0])
@@ -158,7 +161,8 @@ class ExoH3Emulator:
         self._control_types: list[ControlType] = [ControlType.MOTOR_DISABLED] * 6
         self._setpoint_raw: list[int] = [0] * 6
         self._comm_mode = CommMode(initial_comm_mode)
-        self._commands: list[ReceivedCommand] = []
+        # the latest commands (bounded: a long emulated session must not grow without end)
+        self._commands: deque[ReceivedCommand] = deque(maxlen=HISTORY)
         self._cycles_sent = 0
         self._steps = 0
         self._applied = np.zeros(4)

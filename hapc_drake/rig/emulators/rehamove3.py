@@ -69,6 +69,8 @@ from hapc_drake.rig.transports.byte_stream import (
     open_pty_pair,
 )
 
+HISTORY = 100_000  # delivered pulses the emulator keeps, newest last
+
 MAX_PULSE_DURATION_US = 16_000
 DEVICE_BUFFER_PULSES = 10
 _MAX_IDLE_WAIT_S = 0.005
@@ -139,7 +141,8 @@ class RehaMove3Emulator:
         self._queued = 0
         self._busy_until = 0.0
         # shared with other threads: under _lock
-        self._pulses: list[DeliveredPulse] = []
+        # the latest pulses (bounded: a long emulated session must not grow without end)
+        self._pulses: collections.deque[DeliveredPulse] = collections.deque(maxlen=HISTORY)
         self._latest_width_us = [0] * N_CHANNELS
         self._electrode_faults: set[int] = set()
         self._corrupt = False
