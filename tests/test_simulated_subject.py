@@ -18,6 +18,7 @@ from hapc_drake.body.plant import (
 from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.config.scenario import PlantConfig
 from hapc_drake.config.subject import Subject
+from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.controller import make_controller
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.sim.fes_muscles import FesMuscles
@@ -141,5 +142,6 @@ def test_port_contract(loaded):
     assert controller.GetInputPort("joint.position").size() == 4
     assert controller.GetOutputPort("exo.torque").size() == 4
     assert controller.GetOutputPort("fes.pulse_width").size() == k
-    with pytest.raises(NotImplementedError):
+    # the rig's RehaMove3 has 4 channels: the 8 simulated ones are refused before any device
+    with pytest.raises(ConfigError, match="rig.stimulator.channel_map"):
         make_station(loaded, hardware=True)

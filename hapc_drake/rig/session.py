@@ -158,6 +158,12 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             exo = station.GetSubsystemByName("exo_h3")
             simulator = Simulator(diagram)
             context = simulator.get_mutable_context()
+            # Everything built so far lives for the session: take it out of the collector's
+            # view, so a full collection (35 ms with Drake, numba and matplotlib loaded, seen
+            # at 18 s into a session) cannot stall a tick. Before the first exo reading: the
+            # collection itself takes that long.
+            gc.collect()
+            gc.freeze()
             simulator.Initialize()  # waits for the exoskeleton's first status cycle
             controller_context = controller.GetMyContextFromRoot(context)
             station_context = station.GetMyContextFromRoot(context)
@@ -192,23 +198,16 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                     sys.stderr.write(_status(t, signals, stats, fault))
                     sys.stderr.flush()
 
-            # Everything built so far lives for the session: take it out of the collector's
-            # view, so a full collection (35 ms with Drake, numba and matplotlib loaded, seen
-            # at 18 s into a session) cannot stall a tick.
-            gc.collect()
-            gc.freeze()
-            try:
-                run_realtime(step, period, duration_s or s.duration_s,
-                             should_stop=lambda: supervisor.tripped, on_tick_end=tick_end,
-                             stats=stats)
-            finally:
-                gc.unfreeze()
+            run_realtime(step, period, duration_s or s.duration_s,
+                         should_stop=lambda: supervisor.tripped, on_tick_end=tick_end,
+                         stats=stats)
             if supervisor.tripped:
                 ended = f"safe state after {supervisor.watchdog.fault.code}"
         except BaseException as err:
             ended = f"error: {type(err).__name__}: {err}"
             raise
         finally:
+            gc.unfreeze()
             if not quiet:
                 sys.stderr.write("\n")
             if recorder is not None:
