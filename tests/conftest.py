@@ -1,8 +1,12 @@
 """Shared fixtures: the bundled scenario, and a helper to run one periodic tick of a system."""
 
-import pytest
+import os
 
-from hapc_drake.config.scenario import load_scenario
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as `hapc` does (hapc_drake/cli/__init__.py)
+
+import pytest  # noqa: E402
+
+from hapc_drake.config.scenario import load_scenario  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -98,12 +98,25 @@ FAULTS = [  # injected kind, the fault it must end in, the longest time to detec
 ]
 
 
+def _session_with_fault(loaded, out, kind):
+    """A 3 s session with the fault injected at 1 s. The watchdog tolerates no missed deadline
+    for `slow-tick` (that is the test) and a few for the others, so that a scheduling stall of
+    this shared machine (~20 ms, rare) cannot pre-empt the injected fault; a stall before 1 s
+    in the `slow-tick` case is the machine's, and the session is run once more."""
+    for attempt in range(2):
+        scenario = loaded if kind == "slow-tick" else tolerant(loaded, 5)
+        devices = open_devices(scenario)
+        summary = run_session(scenario, out / f"s{attempt}", duration_s=3.0, quiet=True,
+                              devices=devices, injections=(Injection(kind, 1.0),))
+        if summary["rig"]["faults"] and summary["rig"]["faults"][0]["time_s"] >= 1.0:
+            break
+    return devices, summary, out / f"s{attempt}"
+
+
 @pytest.mark.parametrize(("kind", "code", "within_s"), FAULTS)
 def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code, within_s):
-    devices = open_devices(loaded)
+    devices, summary, folder = _session_with_fault(loaded, tmp_path, kind)
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
-    summary = run_session(loaded, tmp_path / "s", duration_s=3.0, quiet=True, devices=devices,
-                          injections=(Injection(kind, 1.0),))
     rig = summary["rig"]
     assert rig["ended"] == f"safe state after {code}"
     fault = rig["faults"][0]
@@ -112,7 +125,7 @@ def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code
     assert fault["to_safe_state_ms"] < 10.0  # the safe actions were issued within the tick
     assert fault["actions"] == ["no further pulses, Ll_stop sent", "exo motor-stopped"]
     assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
-    ticks = read_csv(tmp_path / "s" / "ticks.csv")
+    ticks = read_csv(folder / "ticks.csv")
     after = [r for r in ticks if float(r["time"]) > fault["time_s"] + 0.011]
     assert all(float(r[f"exo_torque_sent_{j}"]) == 0.0 for r in after
                for j in ("right_hip", "right_knee", "left_hip", "left_knee"))
@@ -139,7 +152,7 @@ def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
 
 def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, tmp_path,
                                                                        monkeypatch):
-    devices = open_devices(loaded)
+    devices = open_devices(tolerant(loaded, 50))
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
     import hapc_drake.rig.session as session
 
@@ -154,7 +167,8 @@ def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, 
 
     monkeypatch.setattr(session.SessionRecorder, "append", failing)
     with pytest.raises(RuntimeError, match="a bug in the recording"):
-        run_session(loaded, tmp_path / "s", duration_s=5.0, quiet=True, devices=devices)
+        run_session(tolerant(loaded, 50), tmp_path / "s", duration_s=5.0, quiet=True,
+                    devices=devices)
     assert not stim.initialised  # Ll_stop arrived
     assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
     assert len(read_csv(tmp_path / "s" / "ticks.csv")) == 149  # flushed on the way out

@@ -1,7 +1,13 @@
 """Hardware in the loop: the emulated Exo-H3's legs are the simulated subject of the scenario
 (plant, human and FES muscles of the simulation station), driven by the torque set-points the
-emulator received on the CAN bus and by the pulses the emulated RehaMove3 delivered."""
+emulator received on the CAN bus and by the pulses the emulated RehaMove3 delivered.
 
+The simulation runs in a process of its own (`LegsProcess`), as the real body is outside the
+controller's computer: a plant step that takes long (the solver at a joint limit, ~20 ms now
+and then) holds only that process, never the controller's tick or the emulator's status."""
+
+import contextlib
+import multiprocessing
 import threading
 import time
 
@@ -64,11 +70,15 @@ class SimulatedLegs:
         self._human = self._station.GetOutputPort("sim.human_state")
         self._simulator.Initialize()
 
-    def step(self, torque_nm: np.ndarray, dt_s: float) -> LegsState:
-        """Advance the simulated subject by dt_s under the exo torque and the delivered pulses."""
+    def step(self, torque_nm: np.ndarray, dt_s: float,
+             pulse_widths_us: np.ndarray | None = None) -> LegsState:
+        """Advance the simulated subject by dt_s under the exo torque and the delivered pulses
+        (`pulse_widths_us`, else those of the `pulses` given at construction, else none)."""
         self._torque_port.FixValue(self._station_context, np.asarray(torque_nm, dtype=float))
-        if self._pulses is not None:
-            self._pw_port.FixValue(self._station_context, self._pulses.widths_us())
+        if pulse_widths_us is None and self._pulses is not None:
+            pulse_widths_us = self._pulses.widths_us()
+        if pulse_widths_us is not None:
+            self._pw_port.FixValue(self._station_context, pulse_widths_us)
         self._simulator.AdvanceTo(self._context.get_time() + dt_s)
         c = self._station_context
         phase = self._human.Eval(c)[HUMAN_STATE.phase][0]
@@ -76,3 +86,56 @@ class SimulatedLegs:
         return LegsState(self._q.Eval(c).copy(), self._v.Eval(c).copy(),
                          self._applied.Eval(c).copy(),
                          (stance[0], stance[0], stance[1], stance[1]))
+
+
+def _legs_worker(connection, loaded: LoadedScenario) -> None:
+    """The legs process: build the simulated subject, then answer step requests until None."""
+    legs = SimulatedLegs(loaded, None)
+    connection.send(legs.step(np.zeros(4), 1e-3))  # ready, with the starting state
+    while (request := connection.recv()) is not None:
+        torque, widths, dt = request
+        connection.send(legs.step(torque, dt, widths))
+
+
+class LegsProcess:
+    """`SimulatedLegs` in a process of its own, pipelined: `step` returns the latest state
+    the process has reported and hands it the next step (the time of any period it missed is
+    added to the next one, so the simulated body keeps the wall clock's pace). The emulator's
+    status therefore comes every 10 ms whatever the plant costs, one period behind the
+    torque, like a sensor's latency."""
+
+    START_TIMEOUT_S = 120.0  # importing Drake and building the station in a new process
+
+    def __init__(self, loaded: LoadedScenario, pulses: DeliveredPulses | None):
+        context = multiprocessing.get_context("spawn")
+        self._connection, child = context.Pipe()
+        self._process = context.Process(target=_legs_worker, args=(child, loaded),
+                                        name="hapc-simulated-legs", daemon=True)
+        self._process.start()
+        child.close()
+        if not self._connection.poll(self.START_TIMEOUT_S):
+            self.close()
+            raise RuntimeError("the simulated legs' process did not start")
+        self._latest: LegsState = self._connection.recv()
+        self._pulses, self._k = pulses, len(loaded.scenario.channels)
+        self._busy, self._owed = False, 0.0
+
+    def step(self, torque_nm: np.ndarray, dt_s: float) -> LegsState:
+        """The latest state; the next step is handed over if the process is free."""
+        if self._busy and self._connection.poll():
+            self._latest, self._busy = self._connection.recv(), False
+        self._owed += dt_s
+        if not self._busy:
+            widths = self._pulses.widths_us() if self._pulses is not None else np.zeros(self._k)
+            self._connection.send((np.asarray(torque_nm, dtype=float), widths, self._owed))
+            self._busy, self._owed = True, 0.0
+        return self._latest
+
+    def close(self) -> None:
+        """Stop the process (it ends with the session in any case: a daemon)."""
+        with contextlib.suppress(OSError, ValueError):  # the process may be gone already
+            self._connection.send(None)
+        self._process.join(timeout=2.0)
+        if self._process.is_alive():
+            self._process.terminate()
+        self._connection.close()

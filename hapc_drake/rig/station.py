@@ -93,10 +93,12 @@ def open_devices(loaded: LoadedScenario, emulate: set[str] | None = None,
         interface, channel = rig.exo.interface, can_channel or rig.exo.channel
         if "exo" in emulate:
             from hapc_drake.rig.emulators.exo_h3 import ExoH3Emulator
-            from hapc_drake.rig.hil import SimulatedLegs
+            from hapc_drake.rig.hil import LegsProcess
 
             interface, channel = "virtual", f"hapc-emulated-exo-{os.getpid()}-{time.time_ns()}"
-            exo_emulator = ExoH3Emulator(channel, legs=SimulatedLegs(loaded, pulses))
+            legs = LegsProcess(loaded, pulses)
+            closers.append(legs.close)
+            exo_emulator = ExoH3Emulator(channel, legs=legs)
             closers.append(exo_emulator.close)
             emulated["exo"] = exo_emulator
         bus = open_bus(interface, channel)
