@@ -88,10 +88,19 @@ class SimulatedLegs:
                          (stance[0], stance[0], stance[1], stance[1]))
 
 
+WARM_UP_STEPS = 50
+
+
 def _legs_worker(connection, loaded: LoadedScenario) -> None:
     """The legs process: build the simulated subject, then answer step requests until None."""
     legs = SimulatedLegs(loaded, None)
-    connection.send(legs.step(np.zeros(4), 1e-3))  # ready, with the starting state
+    start = legs.step(np.zeros(4), 1e-3)
+    # Pay every first-time cost (kernel caches, solver set-up) before the session starts, on a
+    # copy: the body the session sees starts where the patient intends to be.
+    warm = SimulatedLegs(loaded, None)
+    for _ in range(WARM_UP_STEPS):
+        warm.step(np.zeros(4), 0.01)
+    connection.send(start)  # ready, with the starting state
     while (request := connection.recv()) is not None:
         torque, widths, dt = request
         connection.send(legs.step(torque, dt, widths))
