@@ -20,10 +20,12 @@ from hapc_drake.sim.simulate import simulate
 SECONDS = 20.0
 
 
-def tolerant(loaded, misses: int):
-    """The scenario with a watchdog that tolerates `misses` consecutive missed deadlines (a
-    loaded CI machine must not end the walking test early; the fault tests keep 0)."""
-    rig = dataclasses.replace(loaded.scenario.rig, deadline_misses_allowed=misses)
+def tolerant(loaded, misses: int, stale_after_s: float = 0.1):
+    """The scenario with a watchdog that tolerates `misses` consecutive missed deadlines and
+    exo data up to `stale_after_s` old: a rare stall of this shared machine (20–50 ms, see the
+    README) must not end a session whose subject is something else."""
+    exo = dataclasses.replace(loaded.scenario.rig.exo, stale_after_s=stale_after_s)
+    rig = dataclasses.replace(loaded.scenario.rig, deadline_misses_allowed=misses, exo=exo)
     return dataclasses.replace(loaded, scenario=dataclasses.replace(loaded.scenario, rig=rig))
 
 
@@ -98,13 +100,16 @@ FAULTS = [  # injected kind, the fault it must end in, the longest time to detec
 ]
 
 
-def _session_with_fault(loaded, out, kind):
-    """A 3 s session with the fault injected at 1 s. The watchdog tolerates no missed deadline
-    for `slow-tick` (that is the test) and a few for the others, so that a scheduling stall of
-    this shared machine (~20 ms, rare) cannot pre-empt the injected fault; a stall before 1 s
-    in the `slow-tick` case is the machine's, and the session is run once more."""
-    for attempt in range(2):
-        scenario = loaded if kind == "slow-tick" else tolerant(loaded, 5)
+def _session_with_fault(loaded, out, kind, code):
+    """A 3 s session with the fault injected at 1 s. The watchdog is as strict as the bundled
+    scenario in what the test is about (no missed deadline for `slow-tick`, 30 ms for the stale
+    exo faults) and tolerant elsewhere, so that a rare stall of this shared machine cannot
+    pre-empt the injected fault; a stall that still trips it before 1 s is the machine's, and
+    the session is run once more."""
+    strict_stale = loaded.scenario.rig.exo.stale_after_s
+    for attempt in range(3):
+        scenario = tolerant(loaded, 0 if code == "deadline_missed" else 5,
+                            strict_stale if code == "stale_exo" else 0.1)
         devices = open_devices(scenario)
         summary = run_session(scenario, out / f"s{attempt}", duration_s=3.0, quiet=True,
                               devices=devices, injections=(Injection(kind, 1.0),))
@@ -115,7 +120,7 @@ def _session_with_fault(loaded, out, kind):
 
 @pytest.mark.parametrize(("kind", "code", "within_s"), FAULTS)
 def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code, within_s):
-    devices, summary, folder = _session_with_fault(loaded, tmp_path, kind)
+    devices, summary, folder = _session_with_fault(loaded, tmp_path, kind, code)
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
     rig = summary["rig"]
     assert rig["ended"] == f"safe state after {code}"
@@ -136,9 +141,10 @@ def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code
 
 
 def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
-    devices = open_devices(loaded)
+    scenario = tolerant(loaded, 50)
+    devices = open_devices(scenario)
     stim = devices.emulated["stimulator"]
-    summary = run_session(tolerant(loaded, 50), tmp_path / "s", duration_s=4.0, quiet=True,
+    summary = run_session(scenario, tmp_path / "s", duration_s=4.0, quiet=True,
                           devices=devices, injections=(Injection("electrode", 1.5, channel=1),))
     assert summary["rig"]["ended"] == "duration reached"
     faults = summary["rig"]["faults"]
@@ -152,7 +158,8 @@ def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
 
 def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, tmp_path,
                                                                        monkeypatch):
-    devices = open_devices(tolerant(loaded, 50))
+    scenario = tolerant(loaded, 50)
+    devices = open_devices(scenario)
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
     import hapc_drake.rig.session as session
 
@@ -167,8 +174,7 @@ def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, 
 
     monkeypatch.setattr(session.SessionRecorder, "append", failing)
     with pytest.raises(RuntimeError, match="a bug in the recording"):
-        run_session(tolerant(loaded, 50), tmp_path / "s", duration_s=5.0, quiet=True,
-                    devices=devices)
+        run_session(scenario, tmp_path / "s", duration_s=5.0, quiet=True, devices=devices)
     assert not stim.initialised  # Ll_stop arrived
     assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
     assert len(read_csv(tmp_path / "s" / "ticks.csv")) == 149  # flushed on the way out
