@@ -130,8 +130,13 @@ def _numeric_slices(path: Path) -> list[int]:
 
 
 def test_no_packed_vector_is_sliced_by_numeric_offsets():
-    for concern in ("agents", "controller", "sim", "results"):
+    """Everywhere a Drake vector is read; the rig's codecs, devices and emulators slice wire
+    frames (bytes laid out by the vendors), not packed vectors, and are left out."""
+    wire = {PACKAGE / "rig" / part for part in ("codecs", "devices", "emulators", "transports")}
+    for concern in ("agents", "controller", "sim", "results", "rig"):
         for path in (PACKAGE / concern).rglob("*.py"):
+            if wire & set(path.parents):
+                continue
             assert not _numeric_slices(path), f"{path}: numeric slice at {_numeric_slices(path)}"
 
 

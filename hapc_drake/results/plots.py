@@ -109,7 +109,7 @@ def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
         _mark(ax, switches)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{loaded.scenario.name} — {loaded.scenario.controller.variant}"
-                 " (dotted line: behaviour switch)")
+                 + (" (dotted line: behaviour switch)" if len(switches) else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
