@@ -25,15 +25,14 @@ def rows_in(path: Path) -> int:
 
 
 def tolerant_scenario(folder: Path) -> Path:
-    """rig_emulated with a watchdog that tolerates a few missed deadlines in a row and 100 ms old
-    exo data: a rare stall of this shared machine must not end the session before the
-    signal."""
+    """rig_emulated with a watchdog that tolerates missed deadlines and exo data up to 0.5 s
+    old: a stall of this shared machine must not end the session before the signal."""
     from hapc_drake.config.data_files import scenarios_dir
 
     text = (scenarios_dir() / "rig_emulated.yaml").read_text()
     file = folder / "rig_tolerant.yaml"
-    file.write_text(text.replace("deadline_misses_allowed: 0", "deadline_misses_allowed: 20")
-                    .replace("stale_after_s: 0.030", "stale_after_s: 0.100"))
+    file.write_text(text.replace("deadline_misses_allowed: 0", "deadline_misses_allowed: 100")
+                    .replace("stale_after_s: 0.030", "stale_after_s: 0.500"))
     return file
 
 
