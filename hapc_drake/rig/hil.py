@@ -46,18 +46,18 @@ class DeliveredPulses:
 
 
 class SimulatedLegs:
-    """The Exo-H3 emulator's `Legs`: one simulation-station step per status period.
+    """The scenario's simulated subject as legs: one simulation-station step per status period
+    (run by `LegsProcess`, which the Exo-H3 emulator uses as its `Legs`).
 
     Foot switches: both switches of a foot read pressed while the patient's own gait phase
     for that leg is in stance (the left leg half a cycle behind)."""
 
-    def __init__(self, loaded: LoadedScenario, pulses: DeliveredPulses | None):
+    def __init__(self, loaded: LoadedScenario):
         self._station = make_sim_station(loaded)
         self._simulator = Simulator(self._station)
         self._context = self._simulator.get_mutable_context()
         start_on_intention(self._station, self._context)
         self._station_context = self._station.GetMyContextFromRoot(self._context)
-        self._pulses = pulses
         self._k = len(loaded.scenario.channels)
         self._stance = loaded.scenario.controller.stance_fraction
         self._torque_port = self._station.GetInputPort("exo.torque")
@@ -72,11 +72,9 @@ class SimulatedLegs:
 
     def step(self, torque_nm: np.ndarray, dt_s: float,
              pulse_widths_us: np.ndarray | None = None) -> LegsState:
-        """Advance the simulated subject by dt_s under the exo torque and the delivered pulses
-        (`pulse_widths_us`, else those of the `pulses` given at construction, else none)."""
+        """Advance the simulated subject by dt_s under the exo torque and the pulse widths the
+        stimulator is delivering (µs per channel; None: no stimulation)."""
         self._torque_port.FixValue(self._station_context, np.asarray(torque_nm, dtype=float))
-        if pulse_widths_us is None and self._pulses is not None:
-            pulse_widths_us = self._pulses.widths_us()
         if pulse_widths_us is not None:
             self._pw_port.FixValue(self._station_context, pulse_widths_us)
         self._simulator.AdvanceTo(self._context.get_time() + dt_s)
@@ -93,11 +91,11 @@ WARM_UP_STEPS = 50
 
 def _legs_worker(connection, loaded: LoadedScenario) -> None:
     """The legs process: build the simulated subject, then answer step requests until None."""
-    legs = SimulatedLegs(loaded, None)
+    legs = SimulatedLegs(loaded)
     start = legs.step(np.zeros(4), 1e-3)
     # Pay every first-time cost (kernel caches, solver set-up) before the session starts, on a
     # copy: the body the session sees starts where the patient intends to be.
-    warm = SimulatedLegs(loaded, None)
+    warm = SimulatedLegs(loaded)
     for _ in range(WARM_UP_STEPS):
         warm.step(np.zeros(4), 0.01)
     connection.send(start)  # ready, with the starting state
