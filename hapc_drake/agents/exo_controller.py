@@ -5,7 +5,12 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.gait_fsm import GAIT
-from hapc_drake.agents.ilc_memory import ACCUMULATOR_INDEX, accumulate, close_cycles
+from hapc_drake.agents.ilc_memory import (
+    ACCUMULATOR_INDEX,
+    accumulate,
+    close_cycles,
+    legs_that_ended,
+)
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.laws.exo_law import critical_damping_coefficient, exo_torques
 from hapc_drake.laws.ilc import update_stiffness
@@ -72,7 +77,7 @@ class ExoController(LeafSystem):
         mem = discrete_state.get_mutable_value(self._memory)
         K, sum_sq, count = tel[T.stiffness], mem[M.sum_sq], mem[M.count]
         cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
-        ended = [cycles[0] > seen[0], cycles[1] > seen[1]]
+        ended = legs_that_ended(cycles, seen)
         if ended[0] or ended[1]:
             rms, closed, learn = close_cycles(sum_sq, count, ended, self._normaliser)
             tel[T.rms][closed] = rms[closed]

@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.gait_fsm import GAIT
-from hapc_drake.agents.ilc_memory import accumulate, close_cycles
+from hapc_drake.agents.ilc_memory import accumulate, close_cycles, legs_that_ended
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.laws.dead_zone import dead_zone_all
@@ -97,7 +97,7 @@ class FesController(LeafSystem):
         mem = discrete_state.get_mutable_value(self._memory)
         gamma, sum_sq, count = tel[T.gamma], mem[M.sum_sq], mem[M.count]
         cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
-        ended = [cycles[0] > seen[0], cycles[1] > seen[1]]
+        ended = legs_that_ended(cycles, seen)
         if ended[0] or ended[1]:
             self._learn(gamma, tel[T.rms], sum_sq, count, ended)
             seen[:] = cycles

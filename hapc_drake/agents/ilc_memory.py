@@ -23,6 +23,11 @@ def accumulate(sum_sq: np.ndarray, count: np.ndarray, values: np.ndarray,
         count[e] += 1.0
 
 
+def legs_that_ended(cycles: np.ndarray, seen: np.ndarray) -> list[bool]:
+    """Per leg, whether the gait FSM counted a cycle end since the controller last looked."""
+    return [cycles[0] > seen[0], cycles[1] > seen[1]]
+
+
 def close_cycles(sum_sq: np.ndarray, count: np.ndarray, ended: list[bool],
                  normaliser: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For the legs whose cycle ended: normalised RMS per (phase, joint), the mask of entries

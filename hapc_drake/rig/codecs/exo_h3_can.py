@@ -505,3 +505,10 @@ def decode(
         return _decode_checked(aid, raw)
     except Exception as exc:  # defensive: a codec bug must not stop the loop
         return DecodeError(aid, raw, DecodeErrorKind.MALFORMED, f"{type(exc).__name__}: {exc}")
+
+
+def decode_frame(frame) -> Message | DecodeError:
+    """`decode` of a received frame with python-can's Message attributes (arbitration_id,
+    data, is_extended_id, is_remote_frame, is_error_frame); no python-can import here."""
+    return decode(frame.arbitration_id, frame.data, is_extended_id=frame.is_extended_id,
+                  is_remote_frame=frame.is_remote_frame, is_error_frame=frame.is_error_frame)

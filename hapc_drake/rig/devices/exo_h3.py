@@ -223,12 +223,7 @@ class ExoH3Link:
 
     def _handle(self, msg: can.Message) -> bool:
         """Process one received frame; True when it completed a status cycle."""
-        decoded = codec.decode(
-            msg.arbitration_id, msg.data,
-            is_extended_id=msg.is_extended_id,
-            is_remote_frame=msg.is_remote_frame,
-            is_error_frame=msg.is_error_frame,
-        )
+        decoded = codec.decode_frame(msg)
         if isinstance(decoded, DecodeError):
             self._record_error(decoded)
             return False

@@ -312,12 +312,7 @@ class ExoH3Emulator:
 
     def _apply(self, msg: can.Message) -> None:
         """Record one received frame and update the joint state it commands."""
-        decoded = codec.decode(
-            msg.arbitration_id, msg.data,
-            is_extended_id=msg.is_extended_id,
-            is_remote_frame=msg.is_remote_frame,
-            is_error_frame=msg.is_error_frame,
-        )
+        decoded = codec.decode_frame(msg)
         t = self._clock()
         with self._lock:
             if isinstance(decoded, DecodeError):
