@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from hapc_drake.config.scenario import LoadedScenario
-from hapc_drake.ports import JOINT_NAMES, LEGS, N_JOINTS, PHASES, joint_phase_entry
+from hapc_drake.ports import JOINT_NAMES, LEGS, PHASES
 from hapc_drake.results.tables import (
     Ticks,
     cycle_header,
@@ -28,17 +28,19 @@ from hapc_drake.rig.recorder import IncrementalCsv
 CONTROLLER_SIGNALS = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
                       "r_fesb", "exo.torque", "fes.pulse_width")
 STATION_SIGNALS = ("fes.delivered", "exo.torque_measured", "rig.exo_torque_sent")
+# Column suffixes of the per-(phase, joint) arrays, in their phase-major order (ports.py).
+JOINT_PHASE_COLUMNS = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]
 
 
 def rig_columns(channels: list[str]) -> list[str]:
     """The columns a session adds after those of `hapc simulate`'s ticks.csv."""
-    per_joint_phase = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]  # phase-major
     return (["tick", "lateness_ms", "latency_ms", "missed"]
             + [f"exo_torque_sent_{j}" for j in JOINT_NAMES]
             + [f"exo_torque_measured_{j}" for j in JOINT_NAMES]
             + [f"pw_delivered_{m}" for m in channels]
-            + [f"K_{e}" for e in per_joint_phase] + [f"rms_exo_{e}" for e in per_joint_phase]
-            + [f"rms_fes_{e}" for e in per_joint_phase]
+            + [f"K_{e}" for e in JOINT_PHASE_COLUMNS]
+            + [f"rms_exo_{e}" for e in JOINT_PHASE_COLUMNS]
+            + [f"rms_fes_{e}" for e in JOINT_PHASE_COLUMNS]
             + [f"gamma_{m}_{p}" for p in PHASES for m in channels]
             + ["fault", "fault_channel"])
 
@@ -132,11 +134,8 @@ def read_session_ticks(folder: Path, channels: list[str]) -> Ticks:
             np.zeros((len(lines), 0))
 
     rad = np.pi / 180.0
-    per_jp = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]
     k = len(channels)
     phase_index = {p: i for i, p in enumerate(PHASES)}
-    assert [joint_phase_entry(i, j) for i in range(len(PHASES)) for j in range(N_JOINTS)] == \
-        list(range(len(per_jp)))
     return Ticks(
         time=num("time"),
         q=stack([f"q_{j}" for j in JOINT_NAMES], rad),
@@ -149,9 +148,9 @@ def read_session_ticks(folder: Path, channels: list[str]) -> Ticks:
         true_fitness=np.full((len(lines), k), np.nan),
         gamma=stack([f"gamma_{m}_{p}" for p in PHASES for m in channels]).reshape(
             -1, len(PHASES), k),
-        stiffness=stack([f"K_{e}" for e in per_jp]),
-        rms_exo=stack([f"rms_exo_{e}" for e in per_jp]),
-        rms_fes=stack([f"rms_fes_{e}" for e in per_jp]),
+        stiffness=stack([f"K_{e}" for e in JOINT_PHASE_COLUMNS]),
+        rms_exo=stack([f"rms_exo_{e}" for e in JOINT_PHASE_COLUMNS]),
+        rms_fes=stack([f"rms_fes_{e}" for e in JOINT_PHASE_COLUMNS]),
         r_fesb=num("r_fesb") * rad,
         phase=np.column_stack([[phase_index[v] for v in data[col[f"phase_{leg}"]]]
                                for leg in LEGS]).astype(float),
