@@ -22,25 +22,28 @@ def tick(system, context) -> None:
 
 def assert_ilc_laws_hold(rows: list[dict], channels: list[str], phi: float = 0.95,
                          K0: float = 340.0) -> int:
-    """The K and γ of each cycles.csv row after the first two of a leg are what the ILC laws
-    give from the row before (cycle 0 may be partial); returns the number of rows checked."""
+    """The K and γ of each cycles.csv row after a leg's first are what the ILC laws give from
+    the row before for the phases that were complete, and unchanged for those that were not
+    (a partial cycle teaches nothing); returns the number of rows checked."""
     groups = {c.rsplit("_", 1)[0] for c in channels}
     checked = 0
     for leg in ("right", "left"):
         mine = [r for r in rows if r["leg"] == leg]
-        for now, after in zip(mine[1:-1], mine[2:], strict=True):
-            for joint in ("hip", "knee"):
-                for phase in ("stance", "swing"):
+        for now, after in zip(mine[:-1], mine[1:], strict=True):
+            for phase in ("stance", "swing"):
+                learned = now[f"complete_{phase}"] == "1"
+                for joint in ("hip", "knee"):
                     K = float(now[f"K_{joint}_{phase}"])
                     rms = float(now[f"rms_exo_{joint}_{phase}"])
-                    assert float(after[f"K_{joint}_{phase}"]) == pytest.approx(
-                        phi * K + (1 - phi) * K0 * rms, rel=1e-5)
-            for group in groups:
-                joint = "hip" if group.startswith("hip") else "knee"
-                for phase in ("stance", "swing"):
+                    expected = phi * K + (1 - phi) * K0 * rms if learned else K
+                    assert float(after[f"K_{joint}_{phase}"]) == pytest.approx(expected,
+                                                                               rel=1e-5)
+                for group in groups:
+                    joint = "hip" if group.startswith("hip") else "knee"
                     gamma = float(now[f"gamma_{group}_{phase}"])
                     rms = float(now[f"rms_fes_{joint}_{phase}"])
-                    expected = min(1.0, max(0.0, phi * gamma + (1 - phi) * rms))
+                    expected = min(1.0, max(0.0, phi * gamma + (1 - phi) * rms)) if learned \
+                        else gamma
                     assert float(after[f"gamma_{group}_{phase}"]) == pytest.approx(
                         expected, rel=1e-5, abs=1e-9)
             checked += 1

@@ -228,7 +228,8 @@ def check_tables(out: Path, seconds: float = 0.3) -> None:
     assert float(rows[0]["r_fesb"]) == 6.0  # r_fesb0_deg at the start
     assert all(0.0 <= float(r["fitness_hamstrings_r"]) <= 1.0 for r in rows)
     cycles = (out / "cycles.csv").read_text().splitlines()
-    assert cycles[0].startswith("leg,cycle,t_start,t_end,K_hip_stance")
+    assert cycles[0].startswith(
+        "leg,cycle,t_start,t_end,complete_stance,complete_swing,K_hip_stance")
     assert len(cycles) == 1  # no gait cycle completes in 0.3 s
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == "high_low_error"

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from hapc_drake.laws.fes_law import fes_gain, pulse_width, stimulate
+from hapc_drake.laws.fes_law import fes_band_radius, fes_gain, pulse_width, stimulate
 
 R0 = np.deg2rad(6.0)
 
@@ -43,3 +43,12 @@ def test_zero_cases_and_caps():
     assert pulse_width(1.0, 1.0, 1.0, K_f, 100.0, 700.0, 1000.0) == 700.0
     assert pulse_width(1.0, 1.0, 1.0, K_f, 100.0, 700.0, 450.0) == 450.0
     assert pulse_width(1.0, 1.0, 1.0, K_f, 100.0, 700.0, 300.0) == 300.0
+
+
+def test_band_radius_follows_mean_fitness_down_to_the_dead_band():
+    r0, r_db = np.deg2rad(6.0), np.deg2rad(2.0)
+    assert fes_band_radius(r0, np.array([1.0, 0.5]), r_db) == pytest.approx(0.75 * r0)
+    # mean μ = 1/3 puts r⁰·mean μ exactly on r_db; below it the band is held there
+    assert fes_band_radius(r0, np.array([1 / 3, 1 / 3]), r_db) == pytest.approx(r_db)
+    assert fes_band_radius(r0, np.array([0.1, 0.2]), r_db) == r_db
+    assert fes_band_radius(r0, np.array([]), r_db) == r0  # no channel: the fixed band

@@ -323,6 +323,29 @@ def test_silence_gives_timeouts_not_hangs(rig):
     assert client.outstanding == 0
 
 
+def test_an_idle_client_probes_the_link_and_notices_silence(rig):
+    """No pulse to send (all widths 0): the client asks for the stimulation status at most
+    every probe interval; a live device answers (no event), a silent one is an ack timeout."""
+    emulator, client = rig
+    client.initialise()
+    client.ack_timeout_s, client.probe_interval_s = 0.1, 0.05
+    events = []
+    for _ in range(30):  # 0.3 s of an idle 100 Hz loop
+        client.send_pulses([0, 0, 0, 0], 20.0)
+        time.sleep(0.01)
+        events += client.poll().events
+    assert events == []
+    emulator.silence()
+    start = time.monotonic()
+    while not events and time.monotonic() - start < 1.0:
+        client.send_pulses([0, 0, 0, 0], 20.0)
+        time.sleep(0.01)
+        events += client.poll().events
+    assert [e.kind for e in events] == [EventKind.ACK_TIMEOUT]
+    assert "status probe" in events[0].detail
+    assert time.monotonic() - start < 0.1 + 0.05 + 0.2  # timeout + interval + a machine stall
+
+
 def test_crc_garbage_is_reported_and_the_client_recovers(pipe_rig):
     emulator, client = pipe_rig
     client.initialise()

@@ -22,13 +22,13 @@ def tracking_vector(err=(0, 0, 0, 0), s=(0.1, 0.6)) -> np.ndarray:
     return TRACKING.pack(err=err, progress=s)
 
 
-def gait_vector(phase=(0, 0), cycle=(0, 0)) -> np.ndarray:
-    return GAIT.pack(phase=phase, cycle=cycle)
+def gait_vector(phase=(0, 0), cycle=(0, 0), complete=(1, 1, 1, 1)) -> np.ndarray:
+    return GAIT.pack(phase=phase, cycle=cycle, complete=complete)
 
 
-def test_path_tracker_projects_onto_segment_interior_and_keeps_progress():
+def test_path_tracker_projects_onto_the_closest_point():
     points = default_path().points
-    tracker = PathTracker(points, DT, window=20, back=2)
+    tracker = PathTracker(points, DT, tie=np.deg2rad(0.25))
     context = tracker.CreateDefaultContext()
     # a point 1° off the middle of segment 30 (right leg) and on vertex 70 (left leg)
     mid = 0.5 * (points[30] + points[31])
@@ -42,14 +42,13 @@ def test_path_tracker_projects_onto_segment_interior_and_keeps_progress():
     assert y[TRACKING.progress][0] == pytest.approx(30.5 / 100)
     assert y[TRACKING.progress][1] == pytest.approx(0.70)
     tick(tracker, context)
-    measured = slice(TRACKING.ref.start, TRACKING.progress.stop)
-    np.testing.assert_array_equal(tracker.GetOutputPort("tracking.log").Eval(context)[measured],
-                                  y[measured])
-    # moving the leg back 10 segments: the reference stays within `back` of the anchor
+    np.testing.assert_array_equal(tracker.GetOutputPort("tracking.log").Eval(context), y)
+    # moving the leg back 10 segments: the closest point follows it (no timing imposed)
     q[:2] = points[20]
     tracker.get_input_port(0).FixValue(context, q)
     y = tracker.get_output_port(0).Eval(context)
-    assert y[TRACKING.progress][0] >= 0.28 - 1e-12
+    assert y[TRACKING.progress][0] == pytest.approx(0.20)
+    np.testing.assert_allclose(y[TRACKING.err][:2], 0.0, atol=1e-15)
 
 
 def test_gait_fsm_phase_and_cycle_with_hysteresis():
@@ -62,15 +61,42 @@ def test_gait_fsm_phase_and_cycle_with_hysteresis():
         tick(fsm, context)
         return gait.Eval(context)
 
-    assert list(step(0.10)) == [0, 0, 0, 0]  # stance, no cycle yet
+    first = step(0.10)  # the run starts with the right leg 10 % into stance
+    assert list(first[GAIT.phase]) == [0, 0] and list(first[GAIT.cycle]) == [0, 0]
     assert step(0.65)[GAIT.phase][0] == 1  # swing past the stance fraction
     step(0.95)
-    assert step(0.02)[GAIT.cycle][0] == 1  # wrap: right cycle ends
+    y = step(0.02)
+    assert y[GAIT.cycle][0] == 1  # wrap: right cycle ends ...
+    # ... with a partial stance (it began before the run) and a complete swing
+    assert list(y[GAIT.complete]) == [0, 0, 1, 0]  # [stance R, stance L, swing R, swing L]
     assert step(0.97)[GAIT.cycle][0] == 1  # jitter back across the seam does not count ...
     assert step(0.03)[GAIT.cycle][0] == 1  # ... until the leg has passed mid-cycle again
     step(0.5)
     step(0.9)
-    assert step(0.05)[GAIT.cycle][0] == 2
+    y = step(0.05)
+    assert y[GAIT.cycle][0] == 2
+    assert list(y[GAIT.complete]) == [1, 0, 1, 0]  # a whole cycle: both phases
+
+
+def test_gait_fsm_first_cycle_is_complete_only_from_its_start():
+    fsm = GaitFSM(0.6, DT)
+    context = fsm.CreateDefaultContext()
+
+    def step(s_right, s_left):
+        fsm.get_input_port(0).FixValue(context, tracking_vector(s=(s_right, s_left)))
+        tick(fsm, context)
+        return fsm.get_output_port(0).Eval(context)
+
+    # right at the cycle's start (within 2 %), left half a cycle later, inside stance
+    step(0.01, 0.5)
+    step(0.3, 0.61)  # left enters swing: its swing is complete
+    step(0.55, 0.95)
+    y = step(0.62, 0.01)  # left wraps
+    assert list(y[GAIT.cycle]) == [0, 1]
+    assert list(y[GAIT.complete]) == [0, 0, 0, 1]  # left: partial stance, complete swing
+    step(0.95, 0.5)
+    y = step(0.01, 0.55)  # right wraps: started at its cycle's start, both phases complete
+    assert list(y[GAIT.complete]) == [1, 0, 1, 1]
 
 
 @pytest.fixture
@@ -136,6 +162,20 @@ def test_fes_gamma_ilc_after_a_cycle(bank):
     assert rms[1] == pytest.approx(1.0) and rms[4 + 1] == 0.0
 
 
+def test_fes_gamma_learns_only_from_complete_phases(bank):
+    fes, context = make_fes(bank)
+    k = bank.size
+    fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.zeros(4)))
+    fes.GetInputPort("gait").FixValue(context, gait_vector(phase=(1, 0)))  # swing, error 0
+    for _ in range(10):  # ten swing samples of a swing that began before the run
+        tick(fes, context)
+    fes.GetInputPort("gait").FixValue(context, gait_vector(cycle=(1, 0), complete=(0, 1, 0, 1)))
+    tick(fes, context)
+    gamma_st, gamma_sw = fes.GetOutputPort("telemetry").Eval(context)[
+        fes.telemetry_layout.gamma].reshape(2, k)
+    assert np.all(gamma_sw == 1.0) and np.all(gamma_st == 1.0)  # nothing learned
+
+
 def test_fes_disabled_and_non_adaptive(bank):
     fes, context = make_fes(bank, enabled=False)
     fes.GetInputPort("tracking").FixValue(context, tracking_vector(np.deg2rad([9, 9, -9, -9])))
@@ -197,6 +237,20 @@ def test_exo_stiffness_ilc_and_variants():
     assert K[4] == 340.0  # right hip swing had no samples: unchanged
     assert K[1] == pytest.approx(0.95 * 340)  # right knee stance: zero error
     assert K[2] == 340.0  # left leg: no cycle ended
+    # a cycle whose phases were not complete (it began before the run) teaches nothing
+    exo, context = make_exo()
+    exo.GetInputPort("r_fesb").FixValue(context, [R0])
+    exo.GetInputPort("gait").FixValue(context, gait_vector())
+    exo.GetInputPort("tracking").FixValue(
+        context, tracking_vector(np.deg2rad([7.0, 0.0, 0.0, 0.0])))
+    for _ in range(40):
+        tick(exo, context)
+    exo.GetInputPort("gait").FixValue(context, gait_vector(cycle=(1, 0), complete=(0, 0, 1, 1)))
+    tick(exo, context)
+    telemetry = exo.GetOutputPort("telemetry").Eval(context)
+    assert telemetry[EXO_TELEMETRY.stiffness][0] == 340.0  # right hip stance: partial
+    assert telemetry[EXO_TELEMETRY.rms][0] == pytest.approx(0.5)  # still reported
+    assert telemetry[EXO_TELEMETRY.stiffness][1] == 340.0
     exo, context = make_exo(enabled=False)
     exo.GetInputPort("r_fesb").FixValue(context, [R0])
     exo.GetInputPort("gait").FixValue(context, gait_vector())
@@ -206,13 +260,17 @@ def test_exo_stiffness_ilc_and_variants():
 
 
 def test_band_adapter():
-    band = BandAdapter(4, R0, period_s=DT)
+    band = BandAdapter(4, R0, R_DB, period_s=DT)
     context = band.CreateDefaultContext()
     band.get_input_port(0).FixValue(context, [1.0, 0.5, 0.75, 0.75])
     assert band.get_output_port(0).Eval(context)[0] == R0  # before the first tick
     tick(band, context)
     assert band.get_output_port(0).Eval(context)[0] == pytest.approx(R0 * 0.75)
-    fixed = BandAdapter(4, R0, period_s=DT, adaptive=False)
+    # mean μ 0.25 < r_db/r⁰ = 1/3: held at the dead band, FES still acts before the robot
+    band.get_input_port(0).FixValue(context, [0.25] * 4)
+    tick(band, context)
+    assert band.get_output_port(0).Eval(context)[0] == R_DB
+    fixed = BandAdapter(4, R0, R_DB, period_s=DT, adaptive=False)
     context = fixed.CreateDefaultContext()
     fixed.get_input_port(0).FixValue(context, [0.1] * 4)
     assert not fixed.GetUniquePeriodicDiscreteUpdateAttribute()

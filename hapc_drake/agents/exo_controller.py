@@ -79,7 +79,8 @@ class ExoController(LeafSystem):
         cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
         ended = legs_that_ended(cycles, seen)
         if ended[0] or ended[1]:
-            rms, closed, learn = close_cycles(sum_sq, count, ended, self._normaliser)
+            rms, closed, learn = close_cycles(sum_sq, count, ended, gait[GAIT.complete],
+                                              self._normaliser)
             tel[T.rms][closed] = rms[closed]
             if self._adaptive:
                 K[learn] = update_stiffness(K[learn], rms[learn], self._phi, self._K0)

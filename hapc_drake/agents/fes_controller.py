@@ -76,9 +76,10 @@ class FesController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
     def _learn(self, gamma: np.ndarray, rms_tel: np.ndarray, sum_sq: np.ndarray,
-               count: np.ndarray, ended: list[bool]) -> None:
-        """Cycle end: γ ← φγ + (1 − φ)·rms per muscle and phase, for the legs that ended."""
-        rms, closed, learn = close_cycles(sum_sq, count, ended, self._normaliser)
+               count: np.ndarray, ended: list[bool], complete: np.ndarray) -> None:
+        """Cycle end: γ ← φγ + (1 − φ)·rms per muscle and complete phase, for the legs that
+        ended."""
+        rms, closed, learn = close_cycles(sum_sq, count, ended, complete, self._normaliser)
         rms_tel[closed] = rms[closed]
         if not self._adaptive:
             return
@@ -99,7 +100,7 @@ class FesController(LeafSystem):
         cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
         ended = legs_that_ended(cycles, seen)
         if ended[0] or ended[1]:
-            self._learn(gamma, tel[T.rms], sum_sq, count, ended)
+            self._learn(gamma, tel[T.rms], sum_sq, count, ended, gait[GAIT.complete])
             seen[:] = cycles
         phase = gait[GAIT.phase]
         fes_tick(self._tracking.Eval(context)[TRACKING.err], int(phase[0]), int(phase[1]),

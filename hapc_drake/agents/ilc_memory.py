@@ -5,12 +5,23 @@ import numpy as np
 
 from hapc_drake.laws.ilc import phase_rms
 from hapc_drake.laws.jit import jit
-from hapc_drake.ports import JOINT_PHASE_SIZE, LEG_OF_JOINT, N_LEGS, joint_phase_index
+from hapc_drake.ports import (
+    JOINT_PHASE_SIZE,
+    LEG_OF_JOINT,
+    N_JOINTS,
+    N_LEGS,
+    PHASES,
+    joint_phase_index,
+)
 
 # ACCUMULATOR_INDEX[phase_right, phase_left]: flat index of each joint's (phase, joint) entry.
 ACCUMULATOR_INDEX = np.array([[joint_phase_index(np.array([pr, pl])) for pl in (0, 1)]
                               for pr in (0, 1)])
 LEG_MASK = [np.tile(leg == LEG_OF_JOINT, 2) for leg in range(N_LEGS)]
+# COMPLETE_OF_ENTRY[e]: index into the gait FSM's `complete` flags (phase-major, per leg) of
+# the (phase, joint) entry e.
+COMPLETE_OF_ENTRY = np.array([p * N_LEGS + LEG_OF_JOINT[j] for p in range(len(PHASES))
+                              for j in range(N_JOINTS)])
 
 
 @jit
@@ -29,16 +40,17 @@ def legs_that_ended(cycles: np.ndarray, seen: np.ndarray) -> list[bool]:
 
 
 def close_cycles(sum_sq: np.ndarray, count: np.ndarray, ended: list[bool],
-                 normaliser: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 complete: np.ndarray, normaliser: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For the legs whose cycle ended: normalised RMS per (phase, joint), the mask of entries
-    that belong to those legs, and the mask of those with samples (the ones to learn from).
-    Resets those legs' sums in place."""
+    that belong to those legs, and the mask of those to learn from: with samples, of a phase
+    the gait FSM saw from its start (`complete`, GAIT.complete). Resets those legs' sums."""
     closed = np.zeros(JOINT_PHASE_SIZE, dtype=bool)
     for leg, done in enumerate(ended):
         if done:
             closed |= LEG_MASK[leg]
     rms = np.where(closed, phase_rms(sum_sq, count, normaliser), 0.0)
-    learn = closed & (count > 0)
+    learn = closed & (count > 0) & (complete[COMPLETE_OF_ENTRY] > 0.5)
     sum_sq[closed] = 0.0
     count[closed] = 0.0
     return rms, closed, learn

@@ -1,20 +1,19 @@
-"""PathTracker: the reference point on the closed hip–knee path, the path error and the gait
-progress of each leg (paper eq. 1; assistance acts orthogonally to the path)."""
+"""PathTracker: the reference point on the closed hip–knee path (the closest point, paper
+eq. 1), the path error and the gait progress of each leg."""
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from hapc_drake.laws.path_projection import PathProjector, advance_anchors
+from hapc_drake.laws.path_projection import PathProjector
 from hapc_drake.packed import VectorLayout
 from hapc_drake.ports import N_JOINTS, N_LEGS
 
-# The `tracking` output (and `tracking.log`): in `tracking.log`, `segment` is the search anchor.
+# The `tracking` output (and `tracking.log`, where progress < 0 means no tick yet).
 TRACKING = VectorLayout(
     "tracking",
     ref=N_JOINTS,  # reference point q_ref (rad)
     err=N_JOINTS,  # path error ε = q_ref − q_act (rad)
     progress=N_LEGS,  # s per leg in [0, 1)
-    segment=N_LEGS,  # segment of the reference point
 )
 
 
@@ -23,19 +22,17 @@ class PathTracker(LeafSystem):
     once per tick from the current joints; state output `tracking.log` holds the value the
     controllers used at the last tick (for logging without recomputation).
 
-    Each leg remembers the furthest segment it has reached (its anchor); the search covers
-    `window` segments ahead of it and `back` behind, so the reference cannot jump where the
-    curve nearly meets itself, and a leg far off the path cannot drag its reference point
-    backwards along the path (path control imposes no timing, but progress is kept).
+    The reference point is the closest point of the whole path. Where the path nearly meets
+    itself, two branches can be about as close: a branch within `tie` (rad) of the closest
+    that is continuous with the last tick's reference point (nearest in progress) keeps the
+    reference, so it does not flicker between branches.
     """
 
-    def __init__(self, path_points: np.ndarray, period_s: float, window: int = 8,
-                 back: int = 2):
+    def __init__(self, path_points: np.ndarray, period_s: float, tie: float):
         super().__init__()
-        self._projector = PathProjector(path_points, window, back)
+        self._projector = PathProjector(path_points, tie)
         self._q = self.DeclareVectorInputPort("joint.position", N_JOINTS)
-        # No anchor yet (segment −1): the first tick searches the whole path.
-        self._log = self.DeclareDiscreteState(TRACKING.pack(segment=-1.0))
+        self._log = self.DeclareDiscreteState(TRACKING.pack(progress=-1.0))
         self._out = self.DeclareVectorOutputPort(
             "tracking", BasicVector(TRACKING.size), self._calc_tracking,
             {self.xd_ticket(), self.all_input_ports_ticket()},
@@ -44,14 +41,10 @@ class PathTracker(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._remember)
 
     def _calc_tracking(self, context, output) -> None:
-        anchors = context.get_discrete_state(self._log).get_value()[TRACKING.segment]
+        previous = context.get_discrete_state(self._log).get_value()[TRACKING.progress]
         y = output.get_mutable_value()
-        self._projector.track(self._q.Eval(context), anchors, y[TRACKING.ref],
-                              y[TRACKING.err], y[TRACKING.progress], y[TRACKING.segment])
+        self._projector.track(self._q.Eval(context), previous, y[TRACKING.ref],
+                              y[TRACKING.err], y[TRACKING.progress])
 
     def _remember(self, context, discrete_state) -> None:
-        log = discrete_state.get_mutable_value(self._log)
-        tracking = self._out.Eval(context)
-        measured = slice(TRACKING.ref.start, TRACKING.progress.stop)  # all but the segment
-        log[measured] = tracking[measured]
-        advance_anchors(log[TRACKING.segment], tracking[TRACKING.segment], self._projector.n)
+        discrete_state.get_mutable_value(self._log)[:] = self._out.Eval(context)

@@ -28,7 +28,7 @@ class ControllerConfig:
     stance_fraction: float = 0.6
     stim_frequency_hz: float = 25.0
     exo_torque_limit_nm: float = 50.0
-    search_window: int = 20
+    path_tie_tolerance_deg: float = 0.25
 
 
 @dc.dataclass
@@ -175,6 +175,9 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     c.one_of(s.controller, "variant", VARIANTS)
     c.in_range(s.controller, "rate_hz", 10.0, 1000.0)
     c.positive(s.controller, "r_db_deg", "r_fesb0_deg", "ilc_normaliser_deg", "k0_nm_per_rad")
+    c.require(s.controller.r_fesb0_deg >= s.controller.r_db_deg, "r_fesb0_deg",
+              f"≥ r_db_deg = {s.controller.r_db_deg} (FES acts before the robot)",
+              s.controller.r_fesb0_deg)
     c.in_range(s.controller, "phi_f", 0.0, 1.0, right_open=True)
     c.in_range(s.controller, "phi_e", 0.0, 1.0, right_open=True)
     c.in_range(s.controller, "gamma0", 0.0, 1.0)
@@ -182,7 +185,7 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     c.require(0 < s.controller.stim_frequency_hz < 100, "stim_frequency_hz",
               "in (0, 100) Hz (Riener's model holds below 100 Hz)", s.controller.stim_frequency_hz)
     c.in_range(s.controller, "exo_torque_limit_nm", 0.0, 50.0)
-    c.in_range(s.controller, "search_window", 2, 50)
+    c.in_range(s.controller, "path_tie_tolerance_deg", 0.0, 2.0)
     check.require(len(set(s.channels)) == len(s.channels), "channels", "without repeats")
     check.require(s.duration_s is None or s.duration_s > 0, "duration_s", "> 0 s or absent",
                   s.duration_s)

@@ -41,7 +41,7 @@ def make_controller(loaded: LoadedScenario) -> Diagram:
 
     builder = DiagramBuilder()
     tracker = builder.AddNamedSystem("path_tracker", PathTracker(
-        default_path().points, period, c.search_window))
+        default_path().points, period, np.deg2rad(c.path_tie_tolerance_deg)))
     fsm = builder.AddNamedSystem("gait_fsm", GaitFSM(c.stance_fraction, period))
     fes = builder.AddNamedSystem("fes_controller", FesController(
         bank, period_s=period, r_db=r_db, r_fesb0=r_fesb0, normaliser=normaliser, phi=c.phi_f,
@@ -52,7 +52,7 @@ def make_controller(loaded: LoadedScenario) -> Diagram:
         normaliser=normaliser, phi=c.phi_e, K0=c.k0_nm_per_rad,
         torque_limit=c.exo_torque_limit_nm, enabled=flags.exo, adaptive=flags.adapt_exo))
     band = builder.AddNamedSystem("band_adapter", BandAdapter(
-        bank.size, r_fesb0, period_s=period, adaptive=flags.adapt_band and flags.fes))
+        bank.size, r_fesb0, r_db, period_s=period, adaptive=flags.adapt_band and flags.fes))
 
     builder.ExportInput(tracker.GetInputPort("joint.position"), "joint.position")
     tracking = tracker.GetOutputPort("tracking")

@@ -41,7 +41,9 @@ def stimulate(dq_f: np.ndarray, joint: np.ndarray, direction: np.ndarray, mu: np
                              K_f[m], u_thr[m], u_sat[m], cap[m])
 
 
-def fes_band_radius(r0: float, mu: np.ndarray) -> float:
-    """Adaptive FES band r_fesb = r⁰_fesb·mean(μ) (paper eq. 19): tired muscles hand over to
-    the robot earlier."""
-    return float(r0 * mu.sum() / mu.size) if mu.size else float(r0)
+def fes_band_radius(r0: float, mu: np.ndarray, r_db: float) -> float:
+    """Adaptive FES band r_fesb = max(r⁰_fesb·mean(μ), r_db) (paper eq. 19): tired muscles
+    hand over to the robot earlier, but the band never shrinks inside the dead band, where the
+    robot would act before FES (the paper's order is patient, FES, robot; it is silent on
+    mean μ < r_db/r⁰_fesb)."""
+    return max(float(r0 * mu.sum() / mu.size) if mu.size else float(r0), float(r_db))

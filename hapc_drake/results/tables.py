@@ -45,6 +45,8 @@ class Ticks:
     r_fesb: np.ndarray  # rad
     phase: np.ndarray  # (ticks × 2) 0 stance, 1 swing
     cycle: np.ndarray  # (ticks × 2) completed cycles
+    complete: np.ndarray  # (ticks × 2 phases × 2 legs) 1 if that phase of the last cycle was
+    # complete (taught the ILC)
     behaviour: np.ndarray  # human behaviour index per tick
 
 
@@ -76,6 +78,7 @@ def ticks_from_signals(time: np.ndarray, s: dict[str, np.ndarray], k: int) -> Ti
         r_fesb=s["r_fesb"][:, 0],
         phase=gait[:, GAIT.phase],
         cycle=gait[:, GAIT.cycle],
+        complete=gait[:, GAIT.complete].reshape(-1, len(PHASES), len(LEGS)),
         behaviour=(np.zeros(n, dtype=int) if human is None
                    else human[:, HUMAN_STATE.behaviour][:, 0].astype(int)),
     )
@@ -109,7 +112,7 @@ def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarra
 def cycle_header(channels: list[str]) -> tuple[list[str], dict[str, list], list[str]]:
     """Header of cycles.csv, the (channel index, muscle group) of each leg's channels, and the
     muscle groups in column order."""
-    header = ["leg", "cycle", "t_start", "t_end"]
+    header = ["leg", "cycle", "t_start", "t_end"] + [f"complete_{p}" for p in PHASES]
     for joint in JOINT_KINDS:
         for phase in PHASES:
             header += [f"K_{joint}_{phase}", f"rms_exo_{joint}_{phase}",
@@ -124,11 +127,12 @@ def cycle_header(channels: list[str]) -> tuple[list[str], dict[str, list], list[
 def cycle_row(t: Ticks, leg_index: int, z: int, t_start: float, end: int,
               groups: dict[str, list], group_names: list[str]) -> list:
     """The row of the leg's cycle z, which ended at tick `end` (the first tick of the next
-    cycle): K and γ of tick end − 1 (used during the cycle), the RMS errors of tick end + 1
-    (what the laws received at its end)."""
+    cycle): K and γ of tick end − 1 (used during the cycle), the RMS errors and which phases
+    were complete of tick end + 1 (what the laws received at its end)."""
     leg = LEGS[leg_index]
     used, learned = end - 1, end + 1
     row = [leg, z, round(float(t_start), 3), round(float(t.time[end]), 3)]
+    row += [int(t.complete[learned, p, leg_index]) for p in range(len(PHASES))]
     for kind_index in range(len(JOINT_KINDS)):
         j = JOINTS_OF_LEG[leg_index][kind_index]
         for phase_index in range(len(PHASES)):
@@ -164,10 +168,11 @@ def _values(names, values: np.ndarray, digits: int) -> dict:
     return dict(zip(names, np.round(values, digits).tolist(), strict=True))
 
 
-def metrics(t: Ticks, channels: list[str], mask: np.ndarray) -> dict:
+def metrics(t: Ticks, channels: list[str], mask: np.ndarray, truth: bool = True) -> dict:
     """The paper's metrics over the ticks in `mask`: RMS tracking error (deg) and RMS exo
-    torque (N·m) per joint, RMS stimulation (µs) and mean fatigue 1 − μ per muscle.
-    None when the mask holds no tick (a behaviour the run did not reach)."""
+    torque (N·m) per joint, RMS stimulation (µs) and mean fatigue 1 − μ per muscle; with
+    `truth` (a simulated subject) also the true mean fatigue and the RMS error of the
+    controller's μ estimate. None when the mask holds no tick (a behaviour not reached)."""
     if not mask.any():
         return None
     fatigue = 1.0 - t.fitness[mask].mean(axis=0)
@@ -177,14 +182,21 @@ def metrics(t: Ticks, channels: list[str], mask: np.ndarray) -> dict:
         "rms_exo_torque_nm": _values(JOINT_NAMES, _rms(t.exo_torque[mask]), 4),
         "rms_stimulation_us": _values(channels, _rms(t.pulse_width[mask]), 3),
         "mean_fatigue": _values(channels, fatigue, 5),
-        "mean_true_fatigue": _values(channels, 1.0 - t.true_fitness[mask].mean(axis=0), 5),
     }
-    out["overall"] = {
+    overall = {
         "rms_tracking_error_deg": float(_rms(np.rad2deg(t.err[mask]).ravel())),
         "rms_exo_torque_nm": float(_rms(t.exo_torque[mask].ravel())),
         "rms_stimulation_us": float(_rms(t.pulse_width[mask].ravel())) if channels else 0.0,
         "mean_fatigue": float(fatigue.mean()) if channels else 0.0,
     }
+    if truth:
+        true_fatigue = 1.0 - t.true_fitness[mask].mean(axis=0)
+        miss = t.fitness[mask] - t.true_fitness[mask]
+        out["mean_true_fatigue"] = _values(channels, true_fatigue, 5)
+        out["rms_fitness_error"] = _values(channels, _rms(miss), 5)
+        overall["mean_true_fatigue"] = float(true_fatigue.mean()) if channels else 0.0
+        overall["rms_fitness_error"] = float(_rms(miss.ravel())) if channels else 0.0
+    out["overall"] = overall
     return out
 
 
@@ -197,7 +209,8 @@ def summary(t: Ticks, loaded: LoadedScenario, wall_s: dict) -> dict:
         "variant": loaded.scenario.controller.variant,
         "units": {"rms_tracking_error_deg": "deg", "rms_exo_torque_nm": "N·m",
                   "rms_stimulation_us": "µs", "mean_fatigue": "1 − μ (controller estimate)",
-                  "mean_true_fatigue": "1 − μ (simulated subject)"},
+                  "mean_true_fatigue": "1 − μ (simulated subject)",
+                  "rms_fitness_error": "RMS of μ estimate − true μ (dimensionless)"},
         "cycles_completed": {leg: int(t.cycle[-1, i]) for i, leg in enumerate(LEGS)},
         "whole_run": metrics(t, channels, np.ones(len(t.time), dtype=bool)),
         "behaviours": {b.name: metrics(t, channels, t.behaviour == i)

@@ -42,6 +42,7 @@ def rig_columns(channels: list[str]) -> list[str]:
             + [f"rms_exo_{e}" for e in JOINT_PHASE_COLUMNS]
             + [f"rms_fes_{e}" for e in JOINT_PHASE_COLUMNS]
             + [f"gamma_{m}_{p}" for p in PHASES for m in channels]
+            + [f"complete_{p}_{leg}" for p in PHASES for leg in LEGS]
             + ["fault", "fault_channel"])
 
 
@@ -74,7 +75,7 @@ class SessionRecorder:
         values += list(signals["rig.exo_torque_sent"]) + list(signals["exo.torque_measured"])
         values += list(signals["fes.delivered"])
         values += (list(t.stiffness[0]) + list(t.rms_exo[0]) + list(t.rms_fes[0])
-                   + list(t.gamma[0].ravel()))
+                   + list(t.gamma[0].ravel()) + [int(c) for c in t.complete[0].ravel()])
         values += [fault.code, "" if fault.channel is None else fault.channel]
         self._ticks_csv.append([float(v) if isinstance(v, np.floating) else v for v in values])
         self.rows += 1
@@ -155,6 +156,8 @@ def read_session_ticks(folder: Path, channels: list[str]) -> Ticks:
         phase=np.column_stack([[phase_index[v] for v in data[col[f"phase_{leg}"]]]
                                for leg in LEGS]).astype(float),
         cycle=stack([f"cycle_{leg}" for leg in LEGS]),
+        complete=stack([f"complete_{p}_{leg}" for p in PHASES for leg in LEGS]).reshape(
+            -1, len(PHASES), len(LEGS)),
         behaviour=np.zeros(len(lines), dtype=int),
     )
 
@@ -167,8 +170,8 @@ def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict
     t = read_session_ticks(folder, channels)
     whole_run = None
     if len(t.time) >= 2:
-        whole_run = metrics(t, channels, np.ones(len(t.time), dtype=bool))
-        del whole_run["mean_true_fatigue"]  # only a simulated subject has a true muscle state
+        # No true muscle state on the rig: only a simulated subject has one.
+        whole_run = metrics(t, channels, np.ones(len(t.time), dtype=bool), truth=False)
     summary = {
         "scenario": loaded.scenario.name,
         "variant": loaded.scenario.controller.variant,

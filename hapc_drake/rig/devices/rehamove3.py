@@ -20,6 +20,10 @@ Choices beyond ``protocols.md`` (see also the codec's docstring):
   reported as ``ACK_TIMEOUT``. Packet numbers are 6 bits, so an ack that comes later than 64
   commands could be matched to a newer command with the same number; numbers still outstanding
   are never reused.
+* A silent stimulator must be noticed while it is idle too (its high voltage stays on): when a
+  call of :meth:`RehaMove3.send_pulses` sends no pulse and nothing is outstanding, the client
+  asks for the stimulation status (62) at most every ``probe_interval_s``; an unanswered probe
+  is an ``ACK_TIMEOUT`` like an unanswered pulse.
 * General-error answers (66) are reported as events but do not clear an outstanding pulse (the
   number they echo may be unreadable); the pulse then times out.
 * :meth:`RehaMove3.stop` cancels the outstanding pulses (late acks for them are ignored) and
@@ -184,6 +188,7 @@ class RehaMove3:
         max_current_ma: float,
         gap_us: int = 100,
         ack_timeout_s: float = 0.2,
+        probe_interval_s: float = 0.1,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         """Use ``stream``; caps must lie within the device limits (4095 us per phase, 130 mA)."""
@@ -197,6 +202,9 @@ class RehaMove3:
         self._max_current_ma = float(max_current_ma)
         self.gap_us = gap_us
         self.ack_timeout_s = ack_timeout_s
+        self.probe_interval_s = probe_interval_s
+        self._probe: tuple[int, float] | None = None  # (number, sent at) of the status probe
+        self._last_probe_s = -math.inf
         self._clock = clock
         self._decoder = StreamDecoder()
         self._next = 0
@@ -280,13 +288,23 @@ class RehaMove3:
             points = biphasic_pulse(width, current, self.gap_us)
             frames.append(encode(LlChannelConfig(channel, points, True, number)))
             sent.append((number, channel, width))
+        now = self._clock()
         if frames:
             self._stream.write(b"".join(frames))
-        now = self._clock()
+        elif not self._outstanding:
+            self._probe_if_due(now)
         for number, channel, width in sent:
             self._outstanding[number] = _Outstanding(channel, width, current, now)
             self._cancelled.discard(number)
         return tuple(channel for _, channel, _ in sent)
+
+    def _probe_if_due(self, now: float) -> None:
+        """Idle: ask for the stimulation status (non-blocking), answered by the next polls."""
+        if self._probe is not None or now - self._last_probe_s < self.probe_interval_s:
+            return
+        number = self._allocate()
+        self._stream.write(encode(GetStimulationStatus(number=number)))
+        self._probe, self._last_probe_s = (number, now), now
 
     def poll(self) -> PollResult:
         """Read and decode what arrived (non-blocking); report delivered widths and events."""
@@ -320,6 +338,9 @@ class RehaMove3:
         self._initialised = False
         self._cancelled.update(self._outstanding)
         self._outstanding.clear()
+        if self._probe is not None:
+            self._cancelled.add(self._probe[0])
+            self._probe = None
         try:
             ack = self._request(lambda n: LlStop(number=n), LlStopAck, timeout_s)
         except TransportError as exc:
@@ -394,7 +415,8 @@ class RehaMove3:
         for _ in range(MAX_NUMBER + 1):
             number = self._next
             self._next = (self._next + 1) % (MAX_NUMBER + 1)
-            if number not in self._outstanding and number != self._waiting:
+            probe = self._probe[0] if self._probe is not None else None
+            if number not in self._outstanding and number not in (self._waiting, probe):
                 return number
         raise RehaMove3Error("all 64 packet numbers are outstanding")
 
@@ -407,6 +429,11 @@ class RehaMove3:
         """Match one decoded item to the outstanding pulses, or record it as an event."""
         if isinstance(item, LlChannelConfigAck):
             self._on_pulse_ack(item)
+        elif isinstance(item, GetStimulationStatusAck) and (
+                self._probe is not None and item.number == self._probe[0]):
+            self._probe = None  # the device answers: the link is alive
+        elif isinstance(item, GetStimulationStatusAck) and item.number in self._cancelled:
+            pass  # a probe's answer after stop()
         elif isinstance(item, DecodeError):
             self._events.append(Event(EventKind.DECODE_ERROR, str(item), number=item.number))
         elif isinstance(item, GeneralError):
@@ -439,7 +466,11 @@ class RehaMove3:
         self._events.append(Event(kind, detail, channel, ack.number))
 
     def _expire(self, now: float) -> None:
-        """Report and forget pulses whose ack is overdue."""
+        """Report and forget pulses (and the status probe) whose answer is overdue."""
+        if self._probe is not None and now - self._probe[1] > self.ack_timeout_s:
+            number, self._probe = self._probe[0], None
+            detail = f"no answer to a status probe in {self.ack_timeout_s * 1e3:.0f} ms"
+            self._events.append(Event(EventKind.ACK_TIMEOUT, detail, number=number))
         if not self._outstanding:
             return
         late = [n for n, p in self._outstanding.items() if now - p.sent_s > self.ack_timeout_s]
