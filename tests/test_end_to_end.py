@@ -63,6 +63,12 @@ def test_ilc_laws_hold_cycle_to_cycle(run):
         assert len([r for r in rows if r["leg"] == leg]) >= 2 * CYCLES - 2
     checked = assert_ilc_laws_hold(rows, loaded.scenario.channels, PHI, K0)
     assert checked >= 2 * (2 * CYCLES - 3)
+    # the left leg starts half a cycle in (s = 0.5, inside stance): its first stance is
+    # partial and teaches nothing, its first swing is whole; every later cycle is whole
+    first_left = next(r for r in rows if r["leg"] == "left")
+    assert (first_left["complete_stance"], first_left["complete_swing"]) == ("0", "1")
+    assert all(r["complete_stance"] == r["complete_swing"] == "1" for r in rows
+               if r is not first_left)
 
 
 def test_behaviour_switch_shows_in_the_metrics(run):

@@ -46,6 +46,14 @@ def prepare_out(out: Path | None, name: str, force: bool) -> Path:
     return out
 
 
+def subject_argument(parser: argparse.ArgumentParser) -> None:
+    """--subject, shared by the commands that run a scenario."""
+    parser.add_argument("--subject", default=None,
+                        help="subject file (or bundled name) to use instead of the scenario's, "
+                        "e.g. one `hapc identify` wrote; a simulated subject's true muscles "
+                        "stay the scenario's true_muscle_overrides")
+
+
 def results_folder_arguments(parser: argparse.ArgumentParser, default: str) -> None:
     """--out, --force and --quiet, shared by the commands that write a results folder."""
     parser.add_argument("--out", type=Path, default=None,

@@ -4,7 +4,12 @@ import argparse
 import sys
 import time
 
-from hapc_drake.cli.common import UsageError, prepare_out, results_folder_arguments
+from hapc_drake.cli.common import (
+    UsageError,
+    prepare_out,
+    results_folder_arguments,
+    subject_argument,
+)
 from hapc_drake.config.typed_yaml import ConfigError
 
 
@@ -12,7 +17,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """Run every variant the scenario lists in parallel and write the comparison."""
     from hapc_drake.config.scenario import load_scenario
 
-    loaded = load_scenario(args.scenario)
+    loaded = load_scenario(args.scenario, args.subject)
     s = loaded.scenario
     if not s.variants:
         raise ConfigError(loaded.scenario_file, "variants",
@@ -39,7 +44,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             sys.stderr.flush()
 
     started = time.perf_counter()
-    summaries = run_variants(str(loaded.scenario_file), s.variants, out, args.jobs, show)
+    summaries = run_variants(str(loaded.scenario_file), s.variants, out, args.jobs, show,
+                             subject=None if args.subject is None else str(loaded.subject_file))
     if not args.quiet:
         sys.stderr.write("\n")
     print(f"ran {len(summaries)} variants in {time.perf_counter() - started:.1f} s wall")
@@ -66,6 +72,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                          "comparison.csv/.json/.md and comparison.png (normalised to HAPC).")
     cmp.add_argument("scenario", help="bundled scenario name or path (must list `variants`)")
     results_folder_arguments(cmp, "results/<scenario>-compare-<date-time>")
+    subject_argument(cmp)
     cmp.add_argument("--jobs", type=int, default=None,
                      help="worker processes (default: one per core)")
     cmp.set_defaults(run=cmd_compare)

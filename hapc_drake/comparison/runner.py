@@ -23,14 +23,16 @@ def variant_scenario(loaded: LoadedScenario, variant: str) -> LoadedScenario:
         scenario, controller=controller, name=f"{scenario.name}_{variant}"))
 
 
-def run_variant(scenario: str, variant: str, out: Path, progress=None) -> dict:
+def run_variant(scenario: str, variant: str, out: Path, progress=None,
+                subject: str | None = None) -> dict:
     """Simulate one variant and write its results folder; returns its summary. `progress`,
-    when given, is a queue receiving (variant, fraction done)."""
+    when given, is a queue receiving (variant, fraction done); `subject` replaces the
+    scenario's."""
     from hapc_drake.results.plots import write_figures  # deferred: workers import what they use
     from hapc_drake.results.tables import align, write_results
     from hapc_drake.sim.simulate import simulate
 
-    loaded = variant_scenario(load_scenario(scenario), variant)
+    loaded = variant_scenario(load_scenario(scenario, subject), variant)
 
     def report(fraction: float, _elapsed: float = 0.0) -> None:
         if progress is not None:
@@ -46,14 +48,16 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None) -> dict:
 
 def run_variants(scenario: str, variants: list[str], out: Path, jobs: int | None = None,
                  on_progress: Callable[[dict[str, float]], None] | None = None,
-                 ) -> dict[str, dict]:
+                 subject: str | None = None) -> dict[str, dict]:
     """Run `variants` of `scenario` in up to `jobs` worker processes (default: one per core)
-    into out/<variant>/; returns the summaries by variant (in the order given)."""
+    into out/<variant>/ (`subject` replacing the scenario's); returns the summaries by
+    variant (in the order given)."""
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(variants)))
     context = multiprocessing.get_context("spawn")  # fresh interpreters: nothing inherited
     with context.Manager() as manager, ProcessPoolExecutor(jobs, mp_context=context) as pool:
         updates = manager.Queue()
-        futures = {v: pool.submit(run_variant, scenario, v, out / v, updates) for v in variants}
+        futures = {v: pool.submit(run_variant, scenario, v, out / v, updates, subject)
+                   for v in variants}
         done = {v: 0.0 for v in variants}
         pending = set(futures.values())
         while pending:

@@ -273,11 +273,13 @@ def validate_rig(s: Scenario, file: Path) -> None:
     r.in_range(s.rig, "deadline_misses_allowed", 0, 100)
 
 
-def load_scenario(name_or_path: str) -> LoadedScenario:
-    """Resolve, read and validate a scenario and its subject, before anything runs."""
+def load_scenario(name_or_path: str, subject: str | None = None) -> LoadedScenario:
+    """Resolve, read and validate a scenario and its subject, before anything runs.
+    `subject` (a bundled name or a path from the working folder) replaces the scenario's."""
     file = resolve_scenario(name_or_path)
     scenario = load_typed(file, Scenario)
-    subject_file = resolve_subject(scenario.subject, relative_to=file)
+    subject_file = (resolve_subject(scenario.subject, relative_to=file) if subject is None
+                    else resolve_subject(subject))
     subject = load_subject(subject_file)
     validate_scenario(scenario, subject, file)
     loaded = LoadedScenario(scenario, subject, file, subject_file)

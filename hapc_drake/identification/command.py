@@ -58,20 +58,33 @@ def _synthetic(args: argparse.Namespace) -> int:
     from hapc_drake.identification.recording import read_recording, write_recording
     from hapc_drake.identification.synthetic import synthetic_recording
 
-    source = resolve_subject(str(args.subject) if args.subject else "pilot")
-    subject = load_subject(source)
-    if args.muscle not in subject.muscles:
-        raise UsageError(f"--muscle {args.muscle}: not in {source}; one of "
-                           f"{sorted(subject.muscles)}")
+    if args.truth is not None:
+        if args.subject is not None:
+            raise UsageError("--truth and --subject: give one source of parameters, not both")
+        from hapc_drake.config.scenario import load_scenario
+
+        loaded = load_scenario(args.truth)
+        source = f"the true muscles of scenario {loaded.scenario.name} ({loaded.scenario_file})"
+        if args.muscle not in loaded.scenario.channels:
+            raise UsageError(f"--muscle {args.muscle}: not a channel of {loaded.scenario_file}; "
+                             f"one of {loaded.scenario.channels}")
+        m = loaded.true_muscle(args.muscle)
+    else:
+        source = resolve_subject(str(args.subject) if args.subject else "pilot")
+        subject = load_subject(source)
+        if args.muscle not in subject.muscles:
+            raise UsageError(f"--muscle {args.muscle}: not in {source}; one of "
+                             f"{sorted(subject.muscles)}")
+        m = subject.muscles[args.muscle]
     if args.noise_n < 0 or args.f_max_n <= 0:
         raise UsageError(f"need --f-max-n > 0 and --noise-n >= 0 (got {args.f_max_n}, "
                            f"{args.noise_n})")
     _refuse_existing(args.recording, args.force, "RECORDING")
     schedule = read_recording(args.schedule, require_force=False) if args.schedule else None
-    m = subject.muscles[args.muscle]
     rec = synthetic_recording(m, f_max_n=args.f_max_n, noise_n=args.noise_n, seed=args.seed,
                               schedule=schedule, offset_n=args.offset_n,
                               stim_frequency_hz=args.stim_frequency_hz)
+    args.recording.parent.mkdir(parents=True, exist_ok=True)
     write_recording(rec, args.recording)
     true = ", ".join(f"{k} {getattr(m, k):g}" for k in ("u_thr_us", "u_sat_us", "t_fat_s",
                      "t_rec_s", "t_rise_s", "t_fall_s", "t_e_s", "mu_min", "beta"))
@@ -86,6 +99,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     """Fit a recording and write the subject file, the figure and the JSON report."""
     if args.synthetic:
         return _synthetic(args)
+    if args.truth is not None:
+        raise UsageError("--truth makes a synthetic recording: add --synthetic")
     from hapc_drake.identification.fit import fit_recording
     from hapc_drake.identification.model import muscle_from
     from hapc_drake.identification.plots import figure_fit
@@ -193,6 +208,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     synth = ident.add_argument_group("synthetic recordings (--synthetic)")
     synth.add_argument("--synthetic", action="store_true",
                        help="write a synthetic RECORDING instead of fitting one")
+    synth.add_argument("--truth", default=None, metavar="SCENARIO",
+                       help="make the recording from a scenario's simulated subject's true "
+                       "muscle (subject file + true_muscle_overrides), e.g. model_mismatch")
     synth.add_argument("--f-max-n", type=float, default=400.0,
                        help="force at full activation, rested (N; default 400)")
     synth.add_argument("--noise-n", type=float, default=5.0,

@@ -210,10 +210,46 @@ def figure_comparison(table: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def figure_fitness(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
+    """The controller's estimated μ against the simulated subject's true μ, one panel per
+    channel, with the RMS of their difference."""
+    channels = loaded.scenario.channels
+    cols = min(4, len(channels))
+    rows = -(-len(channels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.8 * rows), sharex=True,
+                             squeeze=False)
+    switches = _switches(t)
+    for m, ax in enumerate(axes.ravel()):
+        if m >= len(channels):
+            ax.set_visible(False)
+            continue
+        ax.plot(t.time, t.fitness[:, m], label="estimated μ")
+        ax.plot(t.time, t.true_fitness[:, m], "--", label="true μ")
+        miss = np.sqrt(np.mean((t.fitness[:, m] - t.true_fitness[:, m]) ** 2))
+        ax.set_title(f"{channels[m]} (RMS error {miss:.2g})", fontsize=9)
+        _mark(ax, switches)
+        ax.grid(alpha=0.3)
+        if m % cols == 0:
+            ax.set_ylabel("fitness μ")
+        if m >= len(channels) - cols:
+            ax.set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{loaded.scenario.name}: the controller's muscle model vs the subject's "
+                 "muscles")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def write_figures(out: Path, t: Ticks, loaded: LoadedScenario) -> list[Path]:
-    """All figures of a run into `out`; returns their paths."""
+    """All figures of a run into `out` (fitness.png only where the subject's true muscles
+    differ from the controller's model: a scenario with true_muscle_overrides); returns their
+    paths."""
     files = [out / "fig3_adaptation.png", out / "path.png", out / "joints.png"]
     figure_fig3(t, loaded, files[0])
     figure_path(t, loaded, files[1])
     figure_joints(t, files[2])
+    if loaded.scenario.true_muscle_overrides and np.isfinite(t.true_fitness).all():
+        files.append(out / "fitness.png")
+        figure_fitness(t, loaded, files[-1])
     return files

@@ -10,6 +10,7 @@ from hapc_drake.cli.common import (
     UsageError,
     prepare_out,
     results_folder_arguments,
+    subject_argument,
 )
 from hapc_drake.rig.session import INJECTABLE, Injection
 
@@ -45,7 +46,7 @@ def cmd_rig(args: argparse.Namespace) -> int:
     """Check everything, open (or emulate) the devices, run the session, report."""
     from hapc_drake.config.scenario import load_scenario, validate_rig
 
-    loaded = load_scenario(args.scenario)
+    loaded = load_scenario(args.scenario, args.subject)
     validate_rig(loaded.scenario, loaded.scenario_file)
     if args.duration is not None and not (0.0 < args.duration <= 24 * 3600):
         raise UsageError(f"--duration must be in (0, 86400] s (got {args.duration})")
@@ -127,6 +128,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                      help="inject a fault into an emulated device at S seconds (repeatable): "
                      + "; ".join(f"{k}: {v[1]}" for k, v in INJECTABLE.items()))
     results_folder_arguments(rig, "results/<scenario>-rig-<date-time>")
+    subject_argument(rig)
     rig.set_defaults(run=cmd_rig)
     report = sub.add_parser("report", help="remake a rig session's summary and figures",
                             description="Read a rig session folder (ticks.csv, scenario.yaml) "

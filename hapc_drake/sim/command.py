@@ -4,14 +4,20 @@ import argparse
 import sys
 import time
 
-from hapc_drake.cli.common import UsageError, prepare_out, progress_bar, results_folder_arguments
+from hapc_drake.cli.common import (
+    UsageError,
+    prepare_out,
+    progress_bar,
+    results_folder_arguments,
+    subject_argument,
+)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Load and check the scenario, simulate it, write tables, summary and figures."""
     from hapc_drake.config.scenario import load_scenario  # deferred: keeps --help fast
 
-    loaded = load_scenario(args.scenario)  # every check happens before anything runs
+    loaded = load_scenario(args.scenario, args.subject)  # every check, before anything runs
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration must be > 0 s (got {args.duration})")
     out = prepare_out(args.out, loaded.scenario.name, args.force)
@@ -57,6 +63,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                          "cycles.csv, summary.json, scenario.yaml and PNG figures.")
     sim.add_argument("scenario", help="bundled scenario name or path to a scenario YAML file")
     results_folder_arguments(sim, "results/<scenario>-<date-time>")
+    subject_argument(sim)
     sim.add_argument("--duration", type=float, default=None,
                      help="simulate only this many seconds (default: all the human's cycles)")
     sim.set_defaults(run=cmd_simulate)
