@@ -22,7 +22,7 @@ def make_station(loaded: LoadedScenario, hardware: bool = False) -> Diagram:
         from hapc_drake.config.scenario import validate_rig
         from hapc_drake.rig.station import make_rig_station, open_devices
 
-        validate_rig(loaded.scenario, loaded.scenario_file)
+        validate_rig(loaded.scenario, loaded.scenario_file, loaded.subject)
         return make_rig_station(loaded, open_devices(loaded))
     from hapc_drake.sim.station import make_sim_station  # deferred: the rig needs no plant
 

@@ -128,7 +128,7 @@ def test_bad_scenario_file_is_refused_before_any_folder_is_made(tmp_path, monkey
     assert main(argv) == 2
     captured = capsys.readouterr()
     assert captured.err == (f"hapc: error: {bad}: field 'controller.phi_f': "
-                            "must be in [0.0, 1.0) (got 1.0)\n")
+                            "must be in [0, 1) (got 1.0)\n")
     assert captured.out == ""
     assert not out.exists()
     assert list(work.iterdir()) == []
@@ -149,7 +149,8 @@ def test_non_positive_duration_is_refused(tmp_path, capsys, duration):
     assert main(["simulate", "high_low_error", "--out", str(out), "--duration", duration,
                  "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert err == f"hapc: error: --duration must be > 0 s (got {float(duration)})\n"
+    assert err == ("hapc: error: hapc simulate: argument --duration: must be a finite number in "
+                   f"[0.1, 3600] s (got '{duration}') (see hapc simulate --help)\n")
     assert not out.exists()
 
 

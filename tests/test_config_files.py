@@ -7,10 +7,11 @@ from pathlib import Path
 import pytest
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from hapc_drake.config.data_files import models_dir, scenarios_dir
+from hapc_drake.config.command import fields_table
+from hapc_drake.config.data_files import SOURCE_ROOT, models_dir, scenarios_dir
 from hapc_drake.config.scenario import ControllerConfig, Scenario, load_scenario
 from hapc_drake.config.subject import MuscleParams, Subject, load_subject
-from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.config.typed_yaml import ConfigError, unranged_numbers
 
 BUNDLED_SCENARIO = scenarios_dir() / "high_low_error.yaml"
 PILOT = models_dir() / "subjects" / "pilot.yaml"
@@ -107,7 +108,7 @@ def test_unknown_key_in_a_subject_muscle(tmp_path):
 
 def test_not_a_mapping(tmp_path):
     path = write(tmp_path, "scenario.yaml", "- 1\n- 2\n")
-    assert_config_error(path, "<top>", "expected a mapping of Scenario fields")
+    assert_config_error(path, "<top>", "must be a mapping of Scenario fields")
 
 
 def test_invalid_yaml_syntax(tmp_path):
@@ -119,9 +120,9 @@ def test_invalid_yaml_syntax(tmp_path):
 
 
 @pytest.mark.parametrize(("old", "new", "field", "expected_type"), [
-    ("variant: HAPC", "variant: HAPC\n  phi_f: abc", "controller.phi_f", "float"),
-    ("cycles: 32", "cycles: many", "human.behaviours[0].cycles", "int"),
-    ("cycles: 32", "cycles: 3.5", "human.behaviours[0].cycles", "int"),
+    ("variant: HAPC", "variant: HAPC\n  phi_f: abc", "controller.phi_f", "must be a number"),
+    ("cycles: 32", "cycles: many", "human.behaviours[0].cycles", "must be a whole number"),
+    ("cycles: 32", "cycles: 3.5", "human.behaviours[0].cycles", "must be a whole number"),
 ])
 def test_wrong_type_names_the_field(tmp_path, old, new, field, expected_type):
     path = scenario_file(tmp_path, old, new)
@@ -154,20 +155,21 @@ def test_threshold_not_below_saturation(tmp_path, u_thr):
 def test_negative_time_constant(tmp_path, name):
     value = dict(zip(TABLE_I_FIELDS, TABLE_I["quadriceps_r"], strict=True))[name]
     path = with_subject_file(tmp_path, f"{name}: {value:g}", f"{name}: -{value:g}")
-    assert_config_error(path, f"muscles.quadriceps_r.{name}", "must be > 0", f"(got -{value:g})",
+    assert_config_error(path, f"muscles.quadriceps_r.{name}", "must be in [0.",
+                        f"(got -{value:g})",
                         bad_file=tmp_path / "my_subject.yaml")
 
 
 def test_negative_delay(tmp_path):
     path = with_subject_file(tmp_path, "t_e_s: 0.06", "t_e_s: -0.01")
-    assert_config_error(path, "muscles.hamstrings_r.t_e_s", "must be >= 0", "(got -0.01)",
+    assert_config_error(path, "muscles.hamstrings_r.t_e_s", "must be in [0, 1] s", "(got -0.01)",
                         bad_file=tmp_path / "my_subject.yaml")
 
 
 @pytest.mark.parametrize("mu_min", ["1.0", "-0.1", "1.5"])
 def test_mu_min_outside_unit_interval(tmp_path, mu_min):
     path = with_subject_file(tmp_path, "mu_min: 0.07", f"mu_min: {mu_min}")
-    assert_config_error(path, "muscles.quadriceps_r.mu_min", "must be in [0.0, 1.0)",
+    assert_config_error(path, "muscles.quadriceps_r.mu_min", "must be in [0, 1)",
                         f"(got {float(mu_min)})", bad_file=tmp_path / "my_subject.yaml")
 
 
@@ -179,7 +181,7 @@ def test_subject_channel_without_side(tmp_path):
 
 def test_subject_mass_out_of_range(tmp_path):
     path = with_subject_file(tmp_path, "mass_kg: 80.0", "mass_kg: 8.0")
-    assert_config_error(path, "mass_kg", "must be in [20.0, 250.0]", "(got 8.0)",
+    assert_config_error(path, "mass_kg", "must be in [20, 250] kg", "(got 8.0)",
                         bad_file=tmp_path / "my_subject.yaml")
 
 
@@ -189,13 +191,13 @@ def test_subject_mass_out_of_range(tmp_path):
 @pytest.mark.parametrize(("name", "value"), [("phi_f", "1.0"), ("phi_e", "-0.1")])
 def test_forgetting_factor_outside_unit_interval(tmp_path, name, value):
     path = scenario_file(tmp_path, "variant: HAPC", f"variant: HAPC\n  {name}: {value}")
-    assert_config_error(path, f"controller.{name}", "must be in [0.0, 1.0)",
+    assert_config_error(path, f"controller.{name}", "must be in [0, 1)",
                         f"(got {float(value)})")
 
 
 def test_stimulation_frequency_above_model_validity(tmp_path):
     path = scenario_file(tmp_path, "variant: HAPC", "variant: HAPC\n  stim_frequency_hz: 120")
-    assert_config_error(path, "controller.stim_frequency_hz", "must be in (0, 100) Hz",
+    assert_config_error(path, "controller.stim_frequency_hz", "must be in [1, 99] Hz",
                         "(got 120.0)")
 
 
@@ -227,7 +229,8 @@ def test_behaviour_with_zero_cycles(tmp_path, count, index):
     text = SCENARIO_TEXT.replace("cycles: 32", "cycles: 0", count)
     text = text.replace("cycles: 0", "cycles: 32", count - 1)  # only behaviour `index` is 0
     path = write(tmp_path, "scenario.yaml", text)
-    assert_config_error(path, f"human.behaviours[{index}].cycles", "must be >= 1", "(got 0)")
+    assert_config_error(path, f"human.behaviours[{index}].cycles", "must be in [1, 100000]",
+                        "(got 0)")
 
 
 def test_no_behaviours(tmp_path):
@@ -245,7 +248,7 @@ def test_deviation_with_unknown_joint(tmp_path):
 
 def test_gain_list_with_wrong_length(tmp_path):
     path = scenario_file(tmp_path, "strength_nm: [100.0, 60.0]", "strength_nm: [100.0]")
-    assert_config_error(path, "human.strength_nm", "two values >= 0: [hip, knee]",
+    assert_config_error(path, "human.strength_nm", "two values: [hip, knee]",
                         "(got [100.0])")
 
 
@@ -333,7 +336,7 @@ def test_override_with_an_unknown_parameter(tmp_path):
 
 def test_override_out_of_range_is_caught_at_load(tmp_path):
     path = scenario_with_overrides(tmp_path, "  quadriceps_r: {t_fat_s: -3.0}\n")
-    assert_config_error(path, "true_muscle_overrides.quadriceps_r.t_fat_s", "must be > 0",
+    assert_config_error(path, "true_muscle_overrides.quadriceps_r.t_fat_s", "must be in [0.1,",
                         "(got -3.0)")
 
 
@@ -426,7 +429,14 @@ def test_reported_change_keys_and_duration(tmp_path):
     path = scenario_file(tmp_path, "seed: 1", "seed: 1\nreported_changes_percent: {ankle.exo: 1}")
     assert_config_error(path, "reported_changes_percent.ankle.exo", "<joint>.<quantity>[.<leg>]")
     path = scenario_file(tmp_path, "seed: 1", "seed: 1\nduration_s: -5")
-    assert_config_error(path, "duration_s", "> 0 s")
+    assert_config_error(path, "duration_s", "in [0.1, 3600] s")
     loaded = load_scenario("pilot_experiment")
     assert loaded.scenario.duration_s == 600.0 and loaded.scenario.variants == ["HAPC", "HPC"]
     assert loaded.scenario.reported_changes_percent["knee.fatigue"] == -37.0
+
+
+def test_every_number_in_the_files_has_a_range_and_the_readme_lists_them():
+    assert unranged_numbers(Scenario) == [] and unranged_numbers(Subject) == []
+    readme = (SOURCE_ROOT / "README.md").read_text()
+    listed = readme.split("<!-- fields -->\n")[1].split("\n<!-- /fields -->")[0]
+    assert listed == fields_table()  # `hapc scenarios --fields` prints the same

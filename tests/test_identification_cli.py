@@ -97,10 +97,37 @@ def test_bad_arguments_stop_cleanly(flow, tmp_path, capsys):
         (["identify", str(tmp_path / "absent.csv"), "--muscle", "hamstrings_r",
           "--subject", str(tmp_path / "s.yaml")], "no such file"),
         (["identify", str(rec), "--muscle", "hamstrings_r", "--beta", "2",
-          "--subject", str(tmp_path / "s.yaml")], "--beta must be in [0, 1]"),
+          "--subject", str(tmp_path / "s.yaml")], "argument --beta: must be a finite number in"),
     ]
     for argv, message in cases:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("hapc: error: ") and message in err, (argv, err)
     assert not (tmp_path / "s.yaml").exists()
+
+
+@pytest.mark.parametrize("damage", ["spike", "no_response"])
+def test_a_degenerate_fit_is_never_written(flow, tmp_path, capsys, damage):
+    """A force spike that dominates the fit, or a recording without any force response: the
+    fit is drawn and refused, and the subject file stays as it was."""
+    _, recording, _ = flow
+    lines = recording.read_text().splitlines()
+    header, rows = lines[0], [line.split(",") for line in lines[1:]]
+    if damage == "spike":
+        rows[len(rows) // 2][2] = "1000000"
+    else:
+        rows = [[t, p, "0.0"] for t, p, _ in rows]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([header, *(",".join(r) for r in rows)]) + "\n")
+    subject = tmp_path / "subject.yaml"
+    shutil.copy(models_dir() / "subjects" / "pilot.yaml", subject)
+    before = subject.read_bytes()
+    capsys.readouterr()
+    assert main(["identify", str(bad), "--muscle", "hamstrings_r", "--subject", str(subject),
+                 "--starts", "1"]) == 2
+    err = capsys.readouterr().err
+    if damage == "spike":
+        assert "not fit to use" in err and "was not changed" in err
+    else:  # refused before the fit: the muscle did not respond
+        assert "did not respond" in err
+    assert subject.read_bytes() == before

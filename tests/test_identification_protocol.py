@@ -64,4 +64,4 @@ def test_protocol_command_writes_a_schedule_the_reader_accepts(tmp_path, capsys)
     assert main(["protocol", "identify", "--out", str(out), "--force", "--rate-hz", "50"]) == 0
     assert len(read_recording(out, require_force=False)) == 34450
     assert main(["protocol", "identify", "--out", str(out), "--force", "--step-us", "-5"]) == 2
-    assert "step_us must be > 0" in capsys.readouterr().err
+    assert "argument --step-us: must be a finite number in [1, 500]" in capsys.readouterr().err

@@ -87,14 +87,14 @@ def test_no_import_circle_between_modules():
 
 
 # What each concern may import from the package (besides itself and the shared modules).
-SHARED = {"ports", "packed", "config", "laws"}
+SHARED = {"ports", "packed", "config", "laws", "ceilings"}
 ALLOWED = {
     "laws": set(),
     "agents": {"laws", "ports", "packed", "config"},
     "controller": {"agents", "body"} | SHARED,
     "body": {"config", "ports"},
     "rig": {"ports", "packed", "config", "laws", "agents", "controller", "body", "sim",
-            "results", "cli"},
+            "results", "cli", "ceilings"},
 }
 
 

@@ -100,7 +100,7 @@ def test_sigkill_loses_at_most_the_last_second_and_report_remakes_the_rest(tmp_p
 @pytest.mark.parametrize(("args", "message"), [
     (["--inject", "bogus@1"], "--inject bogus@1: must be KIND@SECONDS"),
     (["--inject", "exo-silence@-1"], "SECONDS >= 0"),
-    (["--duration", "-3"], "--duration must be in (0, 86400] s"),
+    (["--duration", "-3"], "argument --duration: must be a finite number in [0.1, 86400] s"),
     (["--emulate", "stimulator", "--inject", "exo-silence@1"], "needs an emulated exo"),
 ])
 def test_bad_arguments_are_refused_before_anything_opens(tmp_path, capsys, args, message):

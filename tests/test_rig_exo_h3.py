@@ -411,7 +411,9 @@ def test_readings_every_10_ms_in_si(rig):
             last_index = r.cycle_index
             assert r.decode_errors == ()
         time.sleep(0.001)
-    assert 20 <= len(times) <= 35
+    # 30 expected; this shared machine stalls now and then (up to ~200 ms, see the README),
+    # so the cadence is judged by the median interval, and the count only bounded loosely
+    assert 10 <= len(times) <= 35
     assert 0.007 <= float(np.median(np.diff(times))) <= 0.013
     assert r.angles_rad == pytest.approx(np.deg2rad([12.3, -4.5, 30.0, 60.0]), abs=1e-12)
     assert r.velocities_rad_s == pytest.approx(np.deg2rad([20.0, -20.0, 0.0, 90.0]), abs=1e-12)

@@ -204,3 +204,33 @@ def test_non_finite_torque_command_motor_stops_the_exo(rig):
     fault = rig.station.GetOutputPort("station.fault").Eval(rig.context)
     assert fault.code == "non_finite" and "exo.torque" in fault.message
     assert isinstance(AbstractValue.Make(fault).get_value(), type(fault))
+
+
+def test_the_driver_holds_the_stimulation_ceilings_whatever_the_files_said(loaded):
+    """The last line of defence: 1000 µs caps with 60 mA pulses, which the rig block's check
+    refuses (60 µC per phase) but which reach the driver here (devices opened in code, no file
+    check ran), still give at most the charge ceiling's width (40 µC / 60 mA = 667 µs)."""
+    import dataclasses
+
+    from hapc_drake import ceilings
+
+    muscles = {c: dataclasses.replace(m, pw_cap_us=1000.0)
+               for c, m in loaded.subject.muscles.items()}
+    stim = dataclasses.replace(loaded.scenario.rig.stimulator, current_ma=60.0,
+                               current_cap_ma=60.0)
+    reckless = dataclasses.replace(
+        loaded, subject=dataclasses.replace(loaded.subject, muscles=muscles),
+        scenario=dataclasses.replace(loaded.scenario, rig=dataclasses.replace(
+            loaded.scenario.rig, stimulator=stim)))
+    rig = Rig(reckless)
+    try:
+        rig.command(np.zeros(4), [5000.0, 16000.0, 900.0, 600.0])
+        rig.ticks(20)
+        widest = ceilings.widest_pulse_us(60.0)
+        pulses = rig.stim_emulator.pulses()
+        assert {p.channel for p in pulses} == {0, 1, 2, 3}
+        assert max(p.width_us for p in pulses) == int(widest)  # 666 µs: clamped, not refused
+        assert all(p.width_us <= widest for p in pulses)
+        assert min(p.width_us for p in pulses if p.channel == 3) == 600  # below it: as asked
+    finally:
+        rig.close()

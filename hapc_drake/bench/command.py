@@ -3,6 +3,7 @@
 import argparse
 from pathlib import Path
 
+from hapc_drake.cli.common import check_out_file
 from hapc_drake.config.data_files import SHARED_REFERENCE
 
 
@@ -12,8 +13,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     from hapc_drake.bench.suite import run_bench, table
 
-    if args.out is not None and args.out.exists():
-        raise FileExistsError(f"--out {args.out}: exists; choose a new file name")
+    if args.out is not None:  # checked before the minutes of benchmarks, not after
+        check_out_file(args.out, "--out", confined=True)
+        if args.out.exists():
+            raise FileExistsError(f"--out {args.out}: exists; choose a new file name")
     result = run_bench(args.quick, args.osim)
     print(table(result))
     if args.out is not None:

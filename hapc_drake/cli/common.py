@@ -1,9 +1,18 @@
 """What every `hapc` command shares: the usage error, the results folder (new, or kept aside,
-never overwritten), its arguments, and the progress line on stderr."""
+never overwritten; claimed by one run and marked INCOMPLETE until its files are all written),
+the checks of output paths before the long work, its arguments, and the progress on stderr."""
 
 import argparse
+import os
+import re
+import socket
+from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import TextIO
+
+INCOMPLETE = "INCOMPLETE"  # in a results folder whose run has not written all its files
 
 
 class UsageError(ValueError):
@@ -14,8 +23,19 @@ class CommandError(RuntimeError):
     """Something the command needs is not there (a device, a port); said in one line."""
 
 
-def progress_bar(stream):
-    """A progress callback drawing one updating line on `stream` (a terminal)."""
+def progress_bar(stream: TextIO) -> Callable[[float, float], None]:
+    """A progress callback: one redrawn line on a terminal; elsewhere (a pipe, a log file,
+    where `\\r` updates pile up into one huge line) a plain line every 10 %."""
+    if not stream.isatty():
+        next_tenth = [1]
+
+        def log(fraction: float, elapsed: float) -> None:
+            if fraction * 10 >= next_tenth[0] - 1e-9:
+                next_tenth[0] = int(fraction * 10 + 1e-9) + 1
+                stream.write(f"  simulating {100 * fraction:3.0f}% {elapsed:6.1f} s\n")
+                stream.flush()
+        return log
+
     def show(fraction: float, elapsed: float) -> None:
         width = 30
         done = int(width * fraction)
@@ -27,23 +47,178 @@ def progress_bar(stream):
     return show
 
 
-def prepare_out(out: Path | None, name: str, force: bool) -> Path:
-    """The results folder: new, or empty; an existing non-empty one is kept aside (--force)
-    or refused — never overwritten."""
-    if out is None:
-        out = Path("results") / f"{name}-{datetime.now():%Y%m%d-%H%M%S}"
-    if out.exists() and not out.is_dir():
-        raise FileExistsError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
+def _writable(path: Path) -> bool:
+    """Whether `path` may be written: the system allows it and its mode says so (as root the
+    system allows everything, but a read-only mode is still what the owner meant)."""
+    return os.access(path, os.W_OK) and bool(path.stat().st_mode & 0o222)
+
+
+def _check_confined(path: Path, option: str) -> None:
+    """Refuse a relative `path` whose `..` leads out of the current folder (an absolute path
+    says plainly where it goes)."""
+    if path.is_absolute() or ".." not in path.parts:
+        return
+    here = Path.cwd().resolve()
+    target = (here / path).resolve()
+    if not target.is_relative_to(here):
+        raise UsageError(f"{option} {path}: '..' leads out of the current folder (to {target}); "
+                         "give an absolute path to write there")
+
+
+def _check_parent(folder: Path, path: Path, option: str) -> None:
+    """Refuse `path` when `folder`, where it goes, cannot be made or written: the nearest of
+    it and its parents that exists must be a writable folder."""
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise UsageError(f"{option} {path}: {existing} is a file, not a folder")
+    if not _writable(existing):
+        raise UsageError(f"{option} {path}: cannot write there: {existing} is read-only")
+
+
+def check_out_file(path: Path, option: str, *, confined: bool = False) -> None:
+    """Refuse, before the long work, a file output that cannot be written: a folder, a
+    read-only file, one under a file or in a read-only folder, and with `confined` (--out) a
+    `..` out of the current folder. A symlink is checked (and written) through to its file."""
+    if confined:
+        _check_confined(path, option)
+    real = Path(os.path.realpath(path))
+    if real.is_dir():
+        raise UsageError(f"{option} {path}: is a folder; give a file name")
+    if real.exists() and not _writable(real):
+        raise UsageError(f"{option} {path}: is read-only; make it writable or choose another "
+                         "file")
+    _check_parent(real.parent, path, option)
+
+
+def folder_name(name: str) -> str:
+    """`name` (a scenario's) made safe as a folder name: letters, digits and `-_.` kept, the
+    rest (`/`, spaces, ...) and leading dots replaced by `_`, so that it can neither steer the
+    folder out of results/ nor hide it."""
+    return re.sub(r"[^A-Za-z0-9._-]|^\.+", "_", name)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """Who claimed a results folder, as its INCOMPLETE marker says."""
+
+    command: str
+    pid: int | None
+    host: str
+    started: str
+
+    def __str__(self) -> str:
+        return f"{self.command}, pid {self.pid} on {self.host}, started {self.started}"
+
+    def running(self) -> bool:
+        """Whether the claiming process is alive on this host (another process than ours); a
+        claim without its pid is being written this instant. On another host: cannot tell."""
+        if self.pid is None:
+            return True
+        if self.pid == os.getpid() or self.host != socket.gethostname():
+            return False
+        try:
+            os.kill(self.pid, 0)  # signal 0: only asks whether the process exists
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # it exists, and is another user's
+            pass
+        return True
+
+
+def read_claim(folder: Path) -> Claim | None:
+    """The claim of `folder`'s INCOMPLETE marker, or None if it has none (a finished run)."""
+    marker = folder / INCOMPLETE
+    if not marker.is_file():
+        return None
+    fields = dict(line.partition(": ")[::2] for line in
+                  marker.read_text(encoding="utf-8", errors="replace").splitlines())
+    pid = fields.get("pid", "")
+    return Claim(fields.get("command", "unknown command"),
+                 int(pid) if pid.isdigit() and int(pid) > 0 else None,
+                 fields.get("host", "unknown host"), fields.get("started", "unknown"))
+
+
+def _refuse_unfinished(out: Path, force: bool) -> None:
+    """Refuse `out` if it holds an unfinished run: always while it runs, else unless --force."""
+    claim = read_claim(out)
+    if claim is None:
         if not force:
             raise FileExistsError(
                 f"--out {out}: folder exists and is not empty; choose another --out, or pass "
                 "--force to move the old folder aside (it is renamed, not deleted)")
+    elif claim.running():
+        raise FileExistsError(f"--out {out}: another run is writing it now ({claim}); choose "
+                              f"another --out (if that process is not hapc, delete "
+                              f"{out / INCOMPLETE})")
+    elif not force:
+        raise FileExistsError(
+            f"--out {out}: holds an unfinished run ({claim}; see {out / INCOMPLETE}): it was "
+            "interrupted and its files may be partial; choose another --out, or pass --force "
+            "to move it aside (it is renamed, not deleted)")
+
+
+def prepare_out(out: Path | None, name: str, force: bool) -> Path:
+    """The results folder: new, or empty; an existing non-empty one is kept aside (--force)
+    or refused — never overwritten; one being written by a live run is always refused. Not
+    claimed: `claim_out` also marks it for this run."""
+    if out is None:
+        out = Path("results") / f"{folder_name(name)}-{datetime.now():%Y%m%d-%H%M%S}"
+    _check_confined(out, "--out")
+    real = Path(os.path.realpath(out))
+    if real.exists() and not real.is_dir():
+        raise FileExistsError(f"--out {out}: exists and is not a folder")
+    if not real.is_dir():
+        _check_parent(real.parent, out, "--out")
+    elif not _writable(real):
+        raise UsageError(f"--out {out}: is read-only")
+    aside = None
+    if real.is_dir() and any(out.iterdir()):
+        _refuse_unfinished(out, force)
+        if not _writable(real.parent):
+            raise UsageError(f"--out {out}: cannot move it aside: {real.parent} is read-only")
         aside = out.with_name(f"{out.name}.old-{datetime.now():%Y%m%d-%H%M%S-%f}")
-        out.rename(aside)
-        print(f"moved the existing {out} to {aside}")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        if aside is not None:
+            out.rename(aside)
+            print(f"moved the existing {out} to {aside}")
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:  # what the checks above cannot foresee: a read-only disk, a race
+        raise UsageError(f"--out {out}: {err.strerror or err}") from None
     return out
+
+
+def claim_out(out: Path | None, name: str, force: bool, command: str) -> Path:
+    """The results folder of `prepare_out`, claimed for this run: an INCOMPLETE marker (saying
+    `command`, pid, host and start time) made atomically, so a second run into it is refused;
+    `mark_complete` removes it once every file is written, so a run cut short stays marked."""
+    out = prepare_out(out, name, force)
+    marker = out / INCOMPLETE
+    try:
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+    except FileExistsError:
+        raise FileExistsError(f"--out {out}: another run claimed it just now; choose another "
+                              "--out") from None
+    except OSError as err:
+        raise UsageError(f"--out {out}: cannot mark it: {err.strerror or err}") from None
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write("This folder holds an unfinished run: it is being written, or it was interrupted "
+                "(Ctrl-C, SIGTERM, a crash)\nand its files may be partial. The run deletes this "
+                "file once every one of its files is written.\n"
+                f"command: {command}\npid: {os.getpid()}\nhost: {socket.gethostname()}\n"
+                f"started: {datetime.now():%Y-%m-%d %H:%M:%S}\n")
+    return out
+
+
+def mark_complete(folder: Path) -> None:
+    """Remove the claim of `claim_out`: every file of the run is written."""
+    (folder / INCOMPLETE).unlink(missing_ok=True)
+
+
+def release_out(folder: Path) -> None:
+    """Undo the claim of a run that wrote nothing (refused before it started, e.g. a device
+    that did not open): the folder is left empty, as it was, for a rerun."""
+    if [p.name for p in folder.iterdir()] == [INCOMPLETE]:
+        mark_complete(folder)
 
 
 def subject_argument(parser: argparse.ArgumentParser) -> None:

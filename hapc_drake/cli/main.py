@@ -4,6 +4,7 @@ line and exit code 2."""
 
 import argparse
 import sys
+import typing
 
 from hapc_drake import __version__
 from hapc_drake.bench import command as bench_command
@@ -14,14 +15,25 @@ from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.identification import command as identification_command
 from hapc_drake.rig import command as rig_command
 from hapc_drake.sim import command as sim_command
+from hapc_drake.sim.errors import SimulationDivergedError
 
 COMMANDS = (sim_command, comparison_command, rig_command, bench_command, config_command,
             identification_command)
 
 
+class HapcParser(argparse.ArgumentParser):
+    """argparse, with a bad argument said in one `hapc: error:` line (exit code 2), as every
+    other refused input is."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        """Print the one line and exit 2."""
+        where = "" if self.prog == "hapc" else f"{self.prog}: "
+        self.exit(2, f"hapc: error: {where}{message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The `hapc` parser with every concern's subcommands."""
-    parser = argparse.ArgumentParser(
+    parser = HapcParser(
         prog="hapc", description="Hybrid adaptive path control (HAPC) of a patient, an "
         "exoskeleton and FES: simulate the paper's scenarios on Drake.")
     parser.add_argument("--version", action="version", version=f"hapc-drake {__version__}")
@@ -32,10 +44,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help, --version, or a bad argument (already said)
+        return int(done.code or 0)
     try:
         return args.run(args)
-    except (ConfigError, FileNotFoundError, FileExistsError, UsageError, CommandError) as err:
+    except (ConfigError, FileNotFoundError, FileExistsError, UsageError, CommandError,
+            SimulationDivergedError) as err:
         print(f"hapc: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

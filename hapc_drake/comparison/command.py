@@ -1,34 +1,125 @@
 """`hapc compare SCENARIO`: the scenario's controller variants side by side."""
 
 import argparse
+import signal
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TextIO
 
 from hapc_drake.cli.common import (
+    INCOMPLETE,
     UsageError,
-    prepare_out,
+    claim_out,
+    mark_complete,
     results_folder_arguments,
     subject_argument,
 )
 from hapc_drake.config.typed_yaml import ConfigError
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # what stops `hapc compare` (and its workers)
+
+
+@contextmanager
+def _interrupt_on_signals(received: list[int]) -> Iterator[None]:
+    """Within the block, the first SIGINT or SIGTERM raises KeyboardInterrupt, so both stop the
+    run the same way; every one is appended to `received`, and the later ones raise nothing,
+    so a second Ctrl-C cannot cut short the stopping of the workers. Handlers restored after."""
+    def stop(signum: int, _frame: object) -> None:
+        received.append(signum)
+        if len(received) == 1:
+            raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+class _ProgressLine:
+    """The variants' progress on stderr: one redrawn line on a terminal; elsewhere (a pipe, a
+    log file, where `\\r` updates pile up into one huge line) a plain line every 10 % of the
+    whole run; nothing when quiet."""
+
+    def __init__(self, stream: TextIO, quiet: bool) -> None:
+        """Write to `stream`, timing from now."""
+        self.stream, self.quiet, self.terminal = stream, quiet, stream.isatty()
+        self.started = time.perf_counter()
+        self.next_tenth = 1  # off a terminal: the next tenth of the whole run to report
+        self.drawn = False  # on a terminal: a line is drawn and not yet ended
+
+    def show(self, done: dict[str, float]) -> None:
+        """Report the fraction done of each variant."""
+        if self.quiet:
+            return
+        elapsed = time.perf_counter() - self.started
+        line = " | ".join(f"{v} {100 * f:3.0f}%" for v, f in done.items())
+        if self.terminal:
+            self.stream.write(f"\r  {line}  {elapsed:5.1f} s")
+            self.drawn = True
+        else:
+            whole = sum(done.values()) / len(done)
+            if whole * 10 < self.next_tenth - 1e-9:
+                return
+            self.next_tenth = int(whole * 10 + 1e-9) + 1
+            self.stream.write(f"  {100 * whole:3.0f}%: {line}  {elapsed:.1f} s\n")
+        self.stream.flush()
+
+    def end(self) -> None:
+        """End the redrawn line, so what follows starts on its own."""
+        if self.drawn:
+            self.stream.write("\n")
+            self.drawn = False
+
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    """Run every variant the scenario lists in parallel and write the comparison."""
+    """Run every variant the scenario lists in parallel and write the comparison.
+
+    SIGINT (Ctrl-C) and SIGTERM stop it within a second or two: the variants not started are
+    cancelled, the running workers terminated, stderr says which variants were done, stopped
+    or not started, and the results folder keeps its INCOMPLETE marker, as do the folders of
+    the variants cut short. The exit code is the shell's for a process the signal ended,
+    128 + its number: 130 for SIGINT, 143 for SIGTERM.
+    """
+    received: list[int] = []
+    with _interrupt_on_signals(received):
+        try:
+            return _compare(args, received)
+        except KeyboardInterrupt:  # before the variants ran, or while the comparison is written
+            print(f"hapc: interrupted by {_signal_name(received)} before the comparison was "
+                  "complete", file=sys.stderr)
+            return _interrupted_exit(received)
+
+
+def _signal_name(received: list[int]) -> str:
+    """The signal that interrupted the run (SIGINT when none was received: a KeyboardInterrupt
+    raised otherwise)."""
+    return signal.Signals(received[0] if received else signal.SIGINT).name
+
+
+def _interrupted_exit(received: list[int]) -> int:
+    """The exit code of an interrupted run: 128 + the signal's number."""
+    return 128 + (received[0] if received else signal.SIGINT)
+
+
+def _compare(args: argparse.Namespace, received: list[int]) -> int:
+    """`cmd_compare` itself; `received`: the stop signals received so far."""
     from hapc_drake.config.scenario import load_scenario
 
     loaded = load_scenario(args.scenario, args.subject)
+    loaded.check_simulated_duration()
     s = loaded.scenario
     if not s.variants:
         raise ConfigError(loaded.scenario_file, "variants",
                           "must list the controllers to compare, e.g. [HAPC, HPC, EPC, FPC]")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1 (got {args.jobs})")
-    out = prepare_out(args.out, f"{s.name}-compare", args.force)
-    print(f"comparing {', '.join(s.variants)} on scenario {s.name} ({loaded.scenario_file}); "
-          f"{args.jobs or 'one per core'} worker(s)")
+    out = claim_out(args.out, f"{s.name}-compare", args.force, "hapc compare")
 
-    from hapc_drake.comparison.runner import run_variants
+    from hapc_drake.comparison.runner import Interrupted, run_variants, usable_cpus, worker_count
     from hapc_drake.comparison.tables import (
         hpc_to_hapc_changes,
         joint_muscles,
@@ -37,24 +128,33 @@ def cmd_compare(args: argparse.Namespace) -> int:
     )
     from hapc_drake.results.plots import figure_comparison
 
-    def show(done: dict[str, float]) -> None:
-        if not args.quiet:
-            line = " | ".join(f"{v} {100 * f:3.0f}%" for v, f in done.items())
-            sys.stderr.write(f"\r  {line}  {time.perf_counter() - started:5.1f} s")
-            sys.stderr.flush()
-
-    started = time.perf_counter()
-    summaries = run_variants(str(loaded.scenario_file), s.variants, out, args.jobs, show,
-                             subject=None if args.subject is None else str(loaded.subject_file))
-    if not args.quiet:
-        sys.stderr.write("\n")
-    print(f"ran {len(summaries)} variants in {time.perf_counter() - started:.1f} s wall")
+    jobs = worker_count(args.jobs, len(s.variants))
+    asked = "one per CPU" if args.jobs is None else f"asked for {args.jobs}"
+    print(f"comparing {', '.join(s.variants)} on scenario {s.name} ({loaded.scenario_file}) "
+          f"with {jobs} worker(s) ({asked}; {len(s.variants)} variants, {usable_cpus()} CPUs)",
+          flush=True)
+    progress = _ProgressLine(sys.stderr, args.quiet)
+    try:
+        summaries = run_variants(
+            str(loaded.scenario_file), s.variants, out, jobs, progress.show,
+            subject=None if args.subject is None else str(loaded.subject_file))
+    except Interrupted as stopped:
+        progress.end()
+        status = f"interrupted by {_signal_name(received)}: {stopped}"
+        with (out / INCOMPLETE).open("a", encoding="utf-8") as f:
+            f.write(f"stopped: {status}\n")
+        print(f"hapc: {status}; no comparison written, {out} stays marked {INCOMPLETE}",
+              file=sys.stderr)
+        return _interrupted_exit(received)
+    progress.end()
+    print(f"ran {len(summaries)} variants in {time.perf_counter() - progress.started:.1f} s wall")
     by_joint = joint_muscles(s.channels, loaded.subject.muscles)
     table = normalised_table(summaries, by_joint)
     changes = (hpc_to_hapc_changes(summaries, by_joint, s.reported_changes_percent)
                if {"HAPC", "HPC"} <= set(s.variants) else None)
     write_comparison(out, table, changes, s.name)
     figure_comparison(table, out / "comparison.png", f"{s.name}: variants normalised to HAPC")
+    mark_complete(out)  # every variant and comparison file is written: the folder is whole
     print((out / "comparison.md").read_text())
     print(f"results: {out.resolve()}")
     for f in ["comparison.md", "comparison.csv", "comparison.json", "comparison.png",
@@ -74,5 +174,6 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     results_folder_arguments(cmp, "results/<scenario>-compare-<date-time>")
     subject_argument(cmp)
     cmp.add_argument("--jobs", type=int, default=None,
-                     help="worker processes (default: one per core)")
+                     help="worker processes (default: one per CPU; at most one per variant "
+                     "and one per CPU)")
     cmp.set_defaults(run=cmd_compare)

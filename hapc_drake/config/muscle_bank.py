@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hapc_drake import ceilings
 from hapc_drake.config.subject import MuscleParams, channel_side
 from hapc_drake.ports import JOINT_NAMES
 
@@ -39,7 +40,8 @@ class MuscleBank:
         return cls(
             channels=tuple(channels), joint=np.array(joint, dtype=int),
             direction=np.array([1.0 if p.direction == "flexor" else -1.0 for p in params]),
-            u_thr=col("u_thr_us"), u_sat=col("u_sat_us"), cap=col("pw_cap_us"),
+            u_thr=col("u_thr_us"), u_sat=col("u_sat_us"),
+            cap=np.minimum(col("pw_cap_us"), ceilings.PULSE_WIDTH_US),  # files are checked too
             t_fat=col("t_fat_s"), t_rec=col("t_rec_s"), t_rise=col("t_rise_s"),
             t_fall=col("t_fall_s"), t_e=col("t_e_s"), mu_min=col("mu_min"), beta=col("beta"),
         )

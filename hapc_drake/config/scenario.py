@@ -4,9 +4,11 @@ how the simulated human behaves, and the plant's numerical settings (typed, vali
 import dataclasses as dc
 from pathlib import Path
 
+from hapc_drake import ceilings
 from hapc_drake.config.data_files import resolve_scenario, resolve_subject
+from hapc_drake.config.limits import MAX_SIMULATED_S
 from hapc_drake.config.subject import JOINTS, Subject, apply_overrides, load_subject
-from hapc_drake.config.typed_yaml import Checker, load_typed
+from hapc_drake.config.typed_yaml import Checker, check_ranges, load_typed, ranged
 from hapc_drake.ports import LEGS
 
 VARIANTS = ("HAPC", "HPC", "EPC", "FPC")
@@ -17,18 +19,18 @@ class ControllerConfig:
     """HAPC settings (paper §II). Angles in degrees here (file edge), rad inside the code."""
 
     variant: str = "HAPC"
-    rate_hz: float = 100.0
-    r_db_deg: float = 2.0
-    r_fesb0_deg: float = 6.0
-    ilc_normaliser_deg: float = 2.0
-    phi_f: float = 0.95
-    phi_e: float = 0.95
-    k0_nm_per_rad: float = 340.0
-    gamma0: float = 1.0
-    stance_fraction: float = 0.6
-    stim_frequency_hz: float = 25.0
-    exo_torque_limit_nm: float = 50.0
-    path_tie_tolerance_deg: float = 0.25
+    rate_hz: float = ranged(100.0, 10.0, 1000.0, "Hz")
+    r_db_deg: float = ranged(2.0, 0.1, 10.0, "deg")
+    r_fesb0_deg: float = ranged(6.0, 0.1, 30.0, "deg")
+    ilc_normaliser_deg: float = ranged(2.0, 0.1, 30.0, "deg")
+    phi_f: float = ranged(0.95, 0.0, 1.0, high_open=True)
+    phi_e: float = ranged(0.95, 0.0, 1.0, high_open=True)
+    k0_nm_per_rad: float = ranged(340.0, 0.0, 5000.0, "N·m/rad", low_open=True)
+    gamma0: float = ranged(1.0, 0.0, 1.0)
+    stance_fraction: float = ranged(0.6, 0.05, 0.95)
+    stim_frequency_hz: float = ranged(25.0, 1.0, 99.0, "Hz (Riener's model holds below 100 Hz)")
+    exo_torque_limit_nm: float = ranged(50.0, 0.0, 50.0, "N·m (the H3's set-point limit)")
+    path_tie_tolerance_deg: float = ranged(0.25, 0.0, 2.0, "deg")
 
 
 @dc.dataclass
@@ -40,9 +42,9 @@ class Deviation:
     """
 
     joint: str = "knee"
-    phase: float = 0.7
-    width: float = 0.15
-    amplitude_deg: float = -10.0
+    phase: float = ranged(0.7, 0.0, 1.0, high_open=True)
+    width: float = ranged(0.15, 0.01, 0.5)
+    amplitude_deg: float = ranged(-10.0, -45.0, 45.0, "deg")
 
 
 @dc.dataclass
@@ -50,10 +52,10 @@ class Behaviour:
     """One stretch of the human's behaviour, lasting `cycles` of their own gait cycles."""
 
     name: str = "behaviour"
-    cycles: int = 32
+    cycles: int = ranged(32, 1, 100_000, "cycles")
     deviations: list[Deviation] = dc.field(default_factory=list)
-    stiffness_scale: float = 1.0
-    feedforward_scale: float = 1.0
+    stiffness_scale: float = ranged(1.0, 0.0, 10.0)
+    feedforward_scale: float = ranged(1.0, 0.0, 2.0)
 
 
 @dc.dataclass
@@ -64,12 +66,12 @@ class HumanConfig:
     (hip, knee). `period_cv` and `amplitude_cv` are the cycle-to-cycle coefficients of variation.
     """
 
-    cycle_period_s: float = 1.1
-    period_cv: float = 0.03
-    amplitude_cv: float = 0.10
-    kp_nm_per_rad: list[float] = dc.field(default_factory=lambda: [120.0, 60.0])
-    kd_nm_s_per_rad: list[float] = dc.field(default_factory=lambda: [8.0, 4.0])
-    strength_nm: list[float] = dc.field(default_factory=lambda: [60.0, 40.0])
+    cycle_period_s: float = ranged(1.1, 0.6, 3.0, "s (a gait cycle)")
+    period_cv: float = ranged(0.03, 0.0, 0.3)
+    amplitude_cv: float = ranged(0.10, 0.0, 0.5)
+    kp_nm_per_rad: list[float] = ranged([120.0, 60.0], 0.0, 2000.0, "N·m/rad")
+    kd_nm_s_per_rad: list[float] = ranged([8.0, 4.0], 0.0, 200.0, "N·m·s/rad")
+    strength_nm: list[float] = ranged([60.0, 40.0], 0.0, 300.0, "N·m")
     behaviours: list[Behaviour] = dc.field(default_factory=list)
 
 
@@ -77,7 +79,7 @@ class HumanConfig:
 class PlantConfig:
     """Numerical settings of the simulated plant."""
 
-    time_step_s: float = 0.01
+    time_step_s: float = ranged(0.01, 1e-4, 0.01, "s")
     discrete_solver: str = "sap"
 
 
@@ -93,11 +95,12 @@ class StimulatorConfig:
     """
 
     port: str = "/dev/ttyUSB0"
-    current_ma: float = 25.0
-    current_cap_ma: float = 40.0
-    gap_us: int = 100
-    ramp_s: float = 2.0
-    channel_map: list[int] = dc.field(default_factory=list)
+    current_ma: float = ranged(25.0, 0.0, ceilings.CURRENT_MA, "mA (the current ceiling)",
+                               low_open=True)
+    current_cap_ma: float = ranged(40.0, 1.0, ceilings.CURRENT_MA, "mA (the current ceiling)")
+    gap_us: int = ranged(100, 0, 1000, "µs")
+    ramp_s: float = ranged(2.0, 0.0, 60.0, "s")
+    channel_map: list[int] = ranged([], 0, 3, "(the RehaMove3's channels)")
 
 
 @dc.dataclass
@@ -106,8 +109,8 @@ class ExoConfig:
 
     interface: str = "pcan"
     channel: str = "PCAN_USBBUS1"
-    stale_after_s: float = 0.030
-    range_margin_deg: float = 5.0
+    stale_after_s: float = ranged(0.030, 0.011, 0.5, "s")
+    range_margin_deg: float = ranged(5.0, 0.0, 30.0, "deg")
 
 
 @dc.dataclass
@@ -119,7 +122,7 @@ class RigConfig:
     stimulator: StimulatorConfig = dc.field(default_factory=StimulatorConfig)
     exo: ExoConfig = dc.field(default_factory=ExoConfig)
     emulate: list[str] = dc.field(default_factory=list)
-    deadline_misses_allowed: int = 0
+    deadline_misses_allowed: int = ranged(0, 0, 100)
 
 
 @dc.dataclass
@@ -134,8 +137,8 @@ class Scenario:
     name: str = "scenario"
     description: str = ""
     subject: str = "pilot"
-    seed: int = 0
-    duration_s: float | None = None
+    seed: int = ranged(0, 0, 2**31 - 1)
+    duration_s: float | None = ranged(None, 0.1, MAX_SIMULATED_S, "s")
     channels: list[str] = dc.field(default_factory=list)
     variants: list[str] = dc.field(default_factory=list)
     reported_changes_percent: dict[str, float] = dc.field(default_factory=dict)
@@ -160,6 +163,20 @@ class LoadedScenario:
         """Number of the human's gait cycles the run lasts."""
         return sum(b.cycles for b in self.scenario.human.behaviours)
 
+    def check_simulated_duration(self, duration_s: float | None = None) -> None:
+        """A simulation holds its logs in memory: refuse one longer than MAX_SIMULATED_S
+        (`duration_s`, else the scenario's, else all the human's cycles at their mean
+        period), naming the field, before anything runs. Rig sessions stream to disk."""
+        s = self.scenario
+        if duration_s is not None or s.duration_s is not None:
+            return  # both are ranged to MAX_SIMULATED_S where they are read
+        walked = self.total_cycles * s.human.cycle_period_s
+        Checker(self.scenario_file).require(
+            walked <= MAX_SIMULATED_S, "human.behaviours",
+            f"at most {MAX_SIMULATED_S:g} s of walking to simulate (a run's logs are held in "
+            f"memory; set duration_s to simulate part of it; got {walked:.0f} s: cycles × "
+            "cycle_period_s)")
+
     def true_muscle(self, channel: str):
         """The simulated subject's real muscle for a channel (estimate + scenario overrides)."""
         base = self.subject.muscles[channel]
@@ -169,26 +186,20 @@ class LoadedScenario:
 
 
 def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
-    """Range checks naming the file, the field and what is allowed."""
+    """Every field in its range (declared beside its default), then the checks across fields;
+    each names the file, the field and what is allowed."""
     check = Checker(file)
+    check_ranges(s, check)
     c = check.at("controller")
     c.one_of(s.controller, "variant", VARIANTS)
-    c.in_range(s.controller, "rate_hz", 10.0, 1000.0)
-    c.positive(s.controller, "r_db_deg", "r_fesb0_deg", "ilc_normaliser_deg", "k0_nm_per_rad")
     c.require(s.controller.r_fesb0_deg >= s.controller.r_db_deg, "r_fesb0_deg",
               f"≥ r_db_deg = {s.controller.r_db_deg} (FES acts before the robot)",
               s.controller.r_fesb0_deg)
-    c.in_range(s.controller, "phi_f", 0.0, 1.0, right_open=True)
-    c.in_range(s.controller, "phi_e", 0.0, 1.0, right_open=True)
-    c.in_range(s.controller, "gamma0", 0.0, 1.0)
-    c.in_range(s.controller, "stance_fraction", 0.05, 0.95)
-    c.require(0 < s.controller.stim_frequency_hz < 100, "stim_frequency_hz",
-              "in (0, 100) Hz (Riener's model holds below 100 Hz)", s.controller.stim_frequency_hz)
-    c.in_range(s.controller, "exo_torque_limit_nm", 0.0, 50.0)
-    c.in_range(s.controller, "path_tie_tolerance_deg", 0.0, 2.0)
-    check.require(len(set(s.channels)) == len(s.channels), "channels", "without repeats")
-    check.require(s.duration_s is None or s.duration_s > 0, "duration_s", "> 0 s or absent",
-                  s.duration_s)
+    check.require(len(s.channels) > 0, "channels",
+                  "a non-empty list of stimulated muscles (HAPC puts FES before the robot)",
+                  s.channels)
+    check.require(len(set(s.channels)) == len(s.channels), "channels", "without repeats",
+                  s.channels)
     for i, variant in enumerate(s.variants):
         check.require(variant in VARIANTS, f"variants[{i}]", f"one of {list(VARIANTS)}",
                       variant)
@@ -202,75 +213,66 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
         check.require(channel in s.channels, f"true_muscle_overrides.{channel}",
                       f"one of the scenario's channels {s.channels}")
     quantities = ("exo", "stim", "error", "fatigue")
-    for key in s.reported_changes_percent:
+    for key, value in s.reported_changes_percent.items():
         parts = key.split(".")
+        where = f"reported_changes_percent.{key}"
         check.require(len(parts) in (2, 3) and parts[0] in JOINTS and parts[1] in quantities
-                      and (len(parts) == 2 or parts[2] in LEGS),
-                      f"reported_changes_percent.{key}",
+                      and (len(parts) == 2 or parts[2] in LEGS), where,
                       f"a key <joint>.<quantity>[.<leg>] with joint in {list(JOINTS)}, quantity "
                       f"in {list(quantities)}, leg in {list(LEGS)}")
+        check.require(-100.0 <= value <= 1000.0, where, "a change in [-100, 1000] %", value)
     h = check.at("human")
-    h.positive(s.human, "cycle_period_s")
-    h.in_range(s.human, "period_cv", 0.0, 0.3)
-    h.in_range(s.human, "amplitude_cv", 0.0, 1.0)
     for name in ("kp_nm_per_rad", "kd_nm_s_per_rad", "strength_nm"):
-        values = getattr(s.human, name)
-        h.require(len(values) == 2 and min(values) >= 0, name, "two values >= 0: [hip, knee]",
-                  values)
+        h.require(len(getattr(s.human, name)) == 2, name, "two values: [hip, knee]",
+                  getattr(s.human, name))
     h.require(len(s.human.behaviours) > 0, "behaviours", "a non-empty list")
     for i, b in enumerate(s.human.behaviours):
-        bc = h.at(f"behaviours[{i}]")
-        bc.require(b.cycles >= 1, "cycles", ">= 1", b.cycles)
-        bc.in_range(b, "stiffness_scale", 0.0, 10.0)
-        bc.in_range(b, "feedforward_scale", 0.0, 2.0)
         for j, d in enumerate(b.deviations):
-            dcheck = bc.at(f"deviations[{j}]")
-            dcheck.one_of(d, "joint", JOINTS)
-            dcheck.in_range(d, "phase", 0.0, 1.0, right_open=True)
-            dcheck.in_range(d, "width", 0.01, 0.5)
-            dcheck.in_range(d, "amplitude_deg", -45.0, 45.0)
+            h.at(f"behaviours[{i}].deviations[{j}]").one_of(d, "joint", JOINTS)
     p = check.at("plant")
-    p.in_range(s.plant, "time_step_s", 1e-4, 1.0 / s.controller.rate_hz)
     p.one_of(s.plant, "discrete_solver", ("sap", "tamsi"))
     ratio = (1.0 / s.controller.rate_hz) / s.plant.time_step_s
-    p.require(abs(ratio - round(ratio)) < 1e-9, "time_step_s",
-              "an integer fraction of the controller period", s.plant.time_step_s)
+    p.require(abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1, "time_step_s",
+              f"an integer fraction of the controller period ({1e3 / s.controller.rate_hz:g} ms)",
+              s.plant.time_step_s)
 
 
 EMULATED_DEVICES = ("exo", "stimulator")
 RIG_CHANNELS = 4  # the RehaMove3's channels
-RIG_MAX_CURRENT_MA = 130.0  # the RehaMove3's current source
 CAN_INTERFACES = ("pcan", "socketcan", "virtual")
 
 
-def validate_rig(s: Scenario, file: Path) -> None:
-    """Range checks of the `rig` block; a rig session runs them before anything else (a
-    simulation ignores the block, so its 8 simulated channels need no RehaMove3)."""
+def validate_rig(s: Scenario, file: Path, subject: Subject | None = None) -> None:
+    """The `rig` block's checks across fields (its ranges are checked with the scenario's); a
+    rig session runs them before anything else (a simulation ignores the block, so its 8
+    simulated channels need no RehaMove3). With the subject, the charge of the widest pulse
+    the caps allow at `current_cap_ma` must stay within the charge ceiling."""
     r = Checker(file).at("rig")
     st = r.at("stimulator")
-    st.require(bool(s.rig.stimulator.port), "port", "a serial device path, e.g. /dev/ttyUSB0")
-    st.in_range(s.rig.stimulator, "current_cap_ma", 1.0, RIG_MAX_CURRENT_MA)
-    st.require(0 < s.rig.stimulator.current_ma <= s.rig.stimulator.current_cap_ma,
-               "current_ma", f"in (0, current_cap_ma = {s.rig.stimulator.current_cap_ma}] mA",
-               s.rig.stimulator.current_ma)
-    st.in_range(s.rig.stimulator, "gap_us", 0, 1000)
-    st.in_range(s.rig.stimulator, "ramp_s", 0.0, 60.0)
-    mapping = s.rig.stimulator.channel_map
+    stim = s.rig.stimulator
+    st.require(bool(stim.port), "port", "a serial device path, e.g. /dev/ttyUSB0")
+    st.require(stim.current_ma <= stim.current_cap_ma, "current_ma",
+               f"in (0, current_cap_ma = {stim.current_cap_ma}] mA", stim.current_ma)
+    if subject is not None and s.channels:
+        widest = max(subject.muscles[c].pw_cap_us for c in s.channels)
+        allowed = ceilings.widest_pulse_us(stim.current_cap_ma)
+        st.require(widest <= allowed, "current_cap_ma",
+                   f"at most {1000 * ceilings.CHARGE_PER_PHASE_UC / widest:g} mA with the "
+                   f"subject's widest cap of {widest:g} µs (charge ceiling "
+                   f"{ceilings.CHARGE_PER_PHASE_UC:g} µC per phase)", stim.current_cap_ma)
+    mapping = stim.channel_map
     st.require(len(s.channels) <= RIG_CHANNELS, "channel_map",
                f"at most {RIG_CHANNELS} scenario channels on a RehaMove3", s.channels)
     st.require(not mapping or (len(mapping) == len(s.channels) and len(set(mapping)) ==
-                               len(mapping) and all(0 <= c < RIG_CHANNELS for c in mapping)),
-               "channel_map", f"one distinct device channel 0-{RIG_CHANNELS - 1} per scenario "
-               f"channel ({len(s.channels)})", mapping)
+                               len(mapping)), "channel_map",
+               f"one distinct device channel 0-{RIG_CHANNELS - 1} per scenario channel "
+               f"({len(s.channels)})", mapping)
     ex = r.at("exo")
     ex.one_of(s.rig.exo, "interface", CAN_INTERFACES)
     ex.require(bool(s.rig.exo.channel), "channel", "a CAN channel name, e.g. PCAN_USBBUS1")
-    ex.in_range(s.rig.exo, "stale_after_s", 0.011, 0.5)
-    ex.in_range(s.rig.exo, "range_margin_deg", 0.0, 30.0)
     for i, device in enumerate(s.rig.emulate):
         r.require(device in EMULATED_DEVICES, f"emulate[{i}]", f"one of {list(EMULATED_DEVICES)}",
                   device)
-    r.in_range(s.rig, "deadline_misses_allowed", 0, 100)
 
 
 def load_scenario(name_or_path: str, subject: str | None = None) -> LoadedScenario:

@@ -4,7 +4,10 @@
 import dataclasses as dc
 from pathlib import Path
 
-from hapc_drake.config.typed_yaml import Checker, ConfigError, load_typed
+from hapc_drake import ceilings
+from hapc_drake.config.typed_yaml import Checker, ConfigError, check_ranges, load_typed, ranged
+
+PW = ceilings.PULSE_WIDTH_US
 
 JOINTS = ("hip", "knee")
 DIRECTIONS = ("flexor", "extensor")
@@ -23,17 +26,17 @@ class MuscleParams:
     joint: str = "knee"
     direction: str = "extensor"
     model_muscle: str = "vasti"
-    u_thr_us: float = 100.0
-    u_sat_us: float = 700.0
-    t_fat_s: float = 57.01
-    t_rec_s: float = 59.87
-    t_rise_s: float = 0.2071
-    t_fall_s: float = 0.1370
-    t_e_s: float = 0.0
-    mu_min: float = 0.07
-    beta: float = 0.0747
-    recruitment: float = 0.2
-    pw_cap_us: float = 800.0
+    u_thr_us: float = ranged(100.0, 0.0, PW, "µs (the stimulation ceiling)")
+    u_sat_us: float = ranged(700.0, 20.0, PW, "µs (the stimulation ceiling)")
+    t_fat_s: float = ranged(57.01, 0.1, 3600.0, "s")
+    t_rec_s: float = ranged(59.87, 0.1, 3600.0, "s")
+    t_rise_s: float = ranged(0.2071, 0.005, 2.0, "s")
+    t_fall_s: float = ranged(0.1370, 0.005, 2.0, "s")
+    t_e_s: float = ranged(0.0, 0.0, 1.0, "s (0 makes the activation first order)")
+    mu_min: float = ranged(0.07, 0.0, 1.0, high_open=True)
+    beta: float = ranged(0.0747, 0.0, 1.0)
+    recruitment: float = ranged(0.2, 0.0, 1.0)
+    pw_cap_us: float = ranged(800.0, 0.0, PW, "µs (the stimulation ceiling)", low_open=True)
 
 
 @dc.dataclass
@@ -42,9 +45,9 @@ class Subject:
 
     name: str = "subject"
     sex: str = "unknown"
-    age_years: float = 0.0
-    mass_kg: float = 80.0
-    height_m: float = 1.80
+    age_years: float = ranged(0.0, 0.0, 120.0, "years (0: not known)")
+    mass_kg: float = ranged(80.0, 20.0, 250.0, "kg")
+    height_m: float = ranged(1.80, 1.0, 2.3, "m")
     muscles: dict[str, MuscleParams] = dc.field(default_factory=dict)
 
 
@@ -63,24 +66,16 @@ def validate_muscle(m: MuscleParams, check: Checker) -> None:
     check.one_of(m, "joint", JOINTS)
     check.one_of(m, "direction", DIRECTIONS)
     check.one_of(m, "model_muscle", MODEL_MUSCLES)
-    check.in_range(m, "u_thr_us", 0.0, 16000.0)
+    check_ranges(m, check)
     check.require(m.u_sat_us > m.u_thr_us, "u_sat_us", f"> u_thr_us = {m.u_thr_us}", m.u_sat_us)
-    check.in_range(m, "u_sat_us", 20.0, 16000.0)
-    check.positive(m, "t_fat_s", "t_rec_s", "t_rise_s", "t_fall_s")
-    check.require(m.t_e_s >= 0.0, "t_e_s", ">= 0 (0 makes the activation first order)", m.t_e_s)
-    check.in_range(m, "mu_min", 0.0, 1.0, right_open=True)
-    check.in_range(m, "beta", 0.0, 1.0)
-    check.in_range(m, "recruitment", 0.0, 1.0)
-    check.require(
-        m.u_thr_us < m.pw_cap_us <= 16000.0, "pw_cap_us", "in (u_thr_us, 16000] µs", m.pw_cap_us
-    )
+    check.require(m.pw_cap_us > m.u_thr_us, "pw_cap_us", f"> u_thr_us = {m.u_thr_us} µs",
+                  m.pw_cap_us)
 
 
 def validate_subject(subject: Subject, file: Path | str) -> Subject:
     """Range checks of the whole subject; returns it unchanged when valid."""
     check = Checker(file)
-    check.in_range(subject, "mass_kg", 20.0, 250.0)
-    check.in_range(subject, "height_m", 1.0, 2.3)
+    check_ranges(subject, check)
     for channel, muscle in subject.muscles.items():
         check.require(
             "_" in channel and channel.rsplit("_", 1)[1] in SIDES,

@@ -1,15 +1,21 @@
 """Load YAML into typed dataclasses with pydrake's yaml_load_typed, with errors that name the
-file and the field (pydrake's own messages name neither)."""
+file and the field (pydrake's own messages name neither). One validation path for every
+number: the raw walk refuses NaN and ±inf and wrong shapes, and each numeric field declares
+its plausible range beside its default (`ranged`), checked by `check_ranges`."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
-from pydrake.common.yaml import yaml_load, yaml_load_typed
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from hapc_drake.config.limits import Bound
 
 T = TypeVar("T")
 
@@ -20,6 +26,124 @@ class ConfigError(ValueError):
     def __init__(self, file: Path | str, field: str, problem: str):
         self.file, self.field, self.problem = str(file), field, problem
         super().__init__(f"{file}: field '{field}': {problem}")
+
+
+def ranged(default: Any, low: float, high: float, unit: str = "", *, low_open: bool = False,
+           high_open: bool = False) -> Any:
+    """A dataclass field with its default and plausible range (a list default is copied)."""
+    metadata = {"range": Bound(low, high, unit, low_open, high_open)}
+    if isinstance(default, list):
+        return dataclasses.field(default_factory=lambda: list(default), metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def check_ranges(obj: Any, check: Checker) -> None:
+    """Every ranged field of the dataclass `obj` (and of the dataclasses inside it, in lists
+    and mappings too) inside its range; raises ConfigError naming the first that is not."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        bound = f.metadata.get("range")
+        if bound is not None:
+            if isinstance(value, list):
+                for i, v in enumerate(value):
+                    check.require(bound.allows(v), f"{f.name}[{i}]", bound.text(), v)
+            elif value is not None:
+                check.require(bound.allows(value), f.name, bound.text(), value)
+        elif dataclasses.is_dataclass(value):
+            check_ranges(value, check.at(f.name))
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                if dataclasses.is_dataclass(item):
+                    check_ranges(item, check.at(f"{f.name}[{i}]"))
+        elif isinstance(value, dict):
+            for key, item in value.items():
+                if dataclasses.is_dataclass(item):
+                    check_ranges(item, check.at(f"{f.name}.{key}"))
+
+
+def unranged_numbers(cls: type, prefix: str = "") -> list[str]:
+    """Dotted paths of the numeric fields of `cls` (and its nested dataclasses) that declare
+    no range: a test keeps this empty, so no number escapes the checks."""
+    missing = []
+    for f in dataclasses.fields(cls):
+        hint = typing.get_type_hints(cls)[f.name]
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        inner = args[-1] if args else hint
+        path = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(inner):
+            missing += unranged_numbers(inner, f"{path}.")
+        elif ((hint in (int, float) or inner in (int, float)) and "range" not in f.metadata
+              and typing.get_origin(hint) is not dict):
+            missing.append(path)
+    return missing
+
+
+def field_reference(cls: type, prefix: str = "") -> list[tuple[str, str, str]]:
+    """(dotted path, default, allowed range) of every ranged field of `cls` and its nested
+    dataclasses (`[i]` for a list's items, `.<name>` for a mapping's), for the README and
+    `hapc scenarios --fields`."""
+    rows = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        args = [a for a in typing.get_args(hints[f.name]) if a is not type(None)]
+        inner = args[-1] if args else hints[f.name]
+        origin = typing.get_origin(hints[f.name])
+        path = f"{prefix}{f.name}"
+        if "range" in f.metadata:
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            rows.append((path, "—" if default in (None, []) else f"{default}",
+                         f.metadata["range"].text().removeprefix("in ")))
+        elif dataclasses.is_dataclass(inner):
+            nested = "[i]" if origin is list else ".<name>" if origin is dict else ""
+            rows += field_reference(inner, f"{path}{nested}.")
+    return rows
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key ("last one wins" hides
+    mistakes)."""
+
+
+def _mapping_without_repeats(loader: _UniqueKeyLoader, node: yaml.MappingNode) -> dict:
+    loader.flatten_mapping(node)
+    seen: dict = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in seen:
+            line = key_node.start_mark.line + 1
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (line {line}; first on line {seen[key]})",
+                key_node.start_mark)
+        seen[key] = key_node.start_mark.line + 1
+    return loader.construct_mapping(node, deep=True)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                                 _mapping_without_repeats)
+
+
+def _read_yaml(file: Path) -> Any:
+    """The file's YAML (repeated keys refused), with errors that say what is wrong."""
+    if file.is_dir():
+        raise ConfigError(file, "<top>", "is a folder, not a YAML file")
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: no such file")
+    try:
+        text = file.read_bytes().decode("utf-8")
+    except PermissionError as err:
+        raise ConfigError(file, "<top>", "cannot be read: permission denied") from err
+    except UnicodeDecodeError as err:
+        raise ConfigError(file, "<top>", f"is not UTF-8 text ({err.reason} at byte "
+                          f"{err.start})") from err
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.MarkedYAMLError as err:  # one line: the problem and where
+        mark = err.problem_mark
+        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = err.problem if "line" in (err.problem or "") else f"{err.problem}{at}"
+        raise ConfigError(file, "<top>", f"not valid YAML: {problem}") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(file, "<top>", f"not valid YAML: {' '.join(str(err).split())}") from err
 
 
 def _dataclass_of(annotation: Any) -> type | None:
@@ -38,24 +162,37 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
             if arg is not type(None) and raw is not None:
                 _check_keys(raw, arg, path, file)
         return
-    if origin is list and isinstance(raw, list):
+    if origin is list:
+        if not isinstance(raw, list):
+            raise ConfigError(file, path, f"must be a list of {_name(args[0])} (got {raw!r})")
         for i, item in enumerate(raw):
             _check_keys(item, args[0], f"{path}[{i}]", file)
         return
-    if origin is dict and isinstance(raw, dict):
+    if origin is dict:
+        if not isinstance(raw, dict):
+            raise ConfigError(file, path, f"must be a mapping of names to {_name(args[1])} "
+                              f"(got {raw!r})")
         for key, item in raw.items():
             _check_keys(item, args[1], f"{path}.{key}" if path else str(key), file)
         return
+    if schema is float and isinstance(raw, str):
+        try:  # YAML 1.1 reads 1e-4 (no dot) as a string; the typed loader reads it as a number
+            raw = float(raw)
+        except ValueError:
+            raise ConfigError(file, path, f"must be a number (got {raw!r})") from None
     if schema in (float, int, str, bool):
         allowed = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}[schema]
         if isinstance(raw, bool) and schema is not bool or not isinstance(raw, allowed):
-            raise ConfigError(file, path, f"must be a {schema.__name__} (got {raw!r})")
+            raise ConfigError(file, path, f"must be a {_name(schema)} (got {raw!r})")
+        if isinstance(raw, float) and not math.isfinite(raw):
+            raise ConfigError(file, path, f"must be a finite number (got {raw!r})")
         return
     cls = _dataclass_of(schema)
     if cls is None:
         return
     if not isinstance(raw, dict):
-        raise ConfigError(file, path or "<top>", f"expected a mapping of {cls.__name__} fields")
+        raise ConfigError(file, path or "<top>",
+                          f"must be a mapping of {cls.__name__} fields (got {raw!r})")
     hints = typing.get_type_hints(cls)
     for key, item in raw.items():
         where = f"{path}.{key}" if path else str(key)
@@ -65,15 +202,17 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
         _check_keys(item, hints[key], where, file)
 
 
+def _name(schema: Any) -> str:
+    """A type's name for a message: 'number' for float, 'whole number' for int."""
+    names = {float: "number", int: "whole number", str: "string", bool: "true/false"}
+    return names.get(schema, getattr(schema, "__name__", str(schema)))
+
+
 def load_typed(file: Path, schema: type[T]) -> T:
-    """Read `file` into `schema` (a dataclass); unknown keys and bad types raise ConfigError."""
+    """Read `file` into `schema` (a dataclass); unknown or repeated keys, bad types and
+    non-finite numbers raise ConfigError."""
     file = Path(file)
-    if not file.is_file():
-        raise FileNotFoundError(f"{file}: no such file")
-    try:
-        raw = yaml_load(filename=str(file))
-    except Exception as err:  # pydrake raises RuntimeError on YAML syntax errors
-        raise ConfigError(file, "<top>", f"not valid YAML: {err}") from err
+    raw = _read_yaml(file)
     _check_keys(raw if raw is not None else {}, schema, "", file)
     try:
         return yaml_load_typed(schema=schema, filename=str(file))

@@ -6,10 +6,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hapc_drake.cli.common import UsageError
+from hapc_drake.ceilings import PULSE_WIDTH_US as PW
+from hapc_drake.cli.common import CommandError, UsageError, check_out_file
+from hapc_drake.cli.numbers import number
 
 
-def _refuse_existing(path: Path, force: bool, option: str) -> None:
+def _refuse_existing(path: Path, force: bool, option: str, *, confined: bool = False) -> None:
+    """Refuse an output file that cannot be written (see `check_out_file`), or that exists
+    without --force."""
+    check_out_file(path, option, confined=confined)
     if path.exists() and not force:
         raise FileExistsError(f"{option} {path}: exists; choose another name, or pass --force "
                               "to overwrite it")
@@ -32,7 +37,7 @@ def cmd_protocol_identify(args: argparse.Namespace) -> int:
         spec.check()
     except ValueError as err:
         raise UsageError(str(err)) from None
-    _refuse_existing(args.out, args.force, "--out")
+    _refuse_existing(args.out, args.force, "--out", confined=True)
     schedule = make_schedule(spec)
     write_schedule(schedule, args.out)
     parts = blocks(spec)
@@ -76,11 +81,12 @@ def _synthetic(args: argparse.Namespace) -> int:
             raise UsageError(f"--muscle {args.muscle}: not in {source}; one of "
                              f"{sorted(subject.muscles)}")
         m = subject.muscles[args.muscle]
-    if args.noise_n < 0 or args.f_max_n <= 0:
-        raise UsageError(f"need --f-max-n > 0 and --noise-n >= 0 (got {args.f_max_n}, "
-                           f"{args.noise_n})")
     _refuse_existing(args.recording, args.force, "RECORDING")
     schedule = read_recording(args.schedule, require_force=False) if args.schedule else None
+    if schedule is not None and schedule.pulse_width_us.max() > PW:
+        raise UsageError(f"--schedule {args.schedule}: pulse widths up to "
+                         f"{schedule.pulse_width_us.max():g} µs; the stimulation ceiling is "
+                         f"{PW:g} µs")
     rec = synthetic_recording(m, f_max_n=args.f_max_n, noise_n=args.noise_n, seed=args.seed,
                               schedule=schedule, offset_n=args.offset_n,
                               stim_frequency_hz=args.stim_frequency_hz)
@@ -101,7 +107,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
         return _synthetic(args)
     if args.truth is not None:
         raise UsageError("--truth makes a synthetic recording: add --synthetic")
-    from hapc_drake.identification.fit import fit_recording
+    from hapc_drake.config.subject import validate_muscle
+    from hapc_drake.config.typed_yaml import Checker, ConfigError
+    from hapc_drake.identification.fit import fit_problems, fit_recording
     from hapc_drake.identification.model import muscle_from
     from hapc_drake.identification.plots import figure_fit
     from hapc_drake.identification.recording import read_recording
@@ -111,13 +119,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
     subject_file = args.subject or args.recording.parent / "subject.yaml"
     if subject_file.suffix not in (".yaml", ".yml"):
         raise UsageError(f"--subject {subject_file}: must be a .yaml (or .yml) file path")
-    if not 0 < args.stim_frequency_hz < 100:
-        raise UsageError(f"--stim-frequency-hz must be in (0, 100) (got "
-                           f"{args.stim_frequency_hz})")
-    if args.starts < 1:
-        raise UsageError(f"--starts must be >= 1 (got {args.starts})")
-    if args.beta is not None and not 0 <= args.beta <= 1:
-        raise UsageError(f"--beta must be in [0, 1] (got {args.beta})")
+    stem = args.recording.with_suffix("")
+    figure = args.figure or stem.with_name(stem.name + ".fit.png")
+    report = stem.with_name(stem.name + ".fit.json")
+    # Every output is checked before the fit, not after it (a read-only or symlinked subject
+    # file included: update_subject writes through a link to the file it names).
+    outputs = [(subject_file, "--subject"), (figure, "--figure"), (report, "report file")]
+    for path, option in outputs:
+        check_out_file(path, option)
     base, source = base_entry(args.muscle, subject_file)  # checks file and channel first
     rec = read_recording(args.recording)
     prior = {n: getattr(base, n) for n in ("t_rise_s", "t_fall_s", "t_e_s", "t_fat_s",
@@ -140,9 +149,17 @@ def cmd_identify(args: argparse.Namespace) -> int:
     print("SEs are from the Jacobian at the optimum, assuming white noise; F_max and offset_n "
           "are the force sensor's scale and zero (reported, not written to the subject file)")
     muscle = muscle_from(result.theta, base)
-    stem = args.recording.with_suffix("")
-    figure = args.figure or stem.with_name(stem.name + ".fit.png")
-    report = stem.with_name(stem.name + ".fit.json")
+    problems = fit_problems(result)
+    try:
+        validate_muscle(muscle, Checker(subject_file, f"muscles.{args.muscle}"))
+    except ConfigError as err:
+        problems.append(f"the fitted values are out of range: {err.field} {err.problem}")
+    if problems:
+        figure_fit(result, figure, title=f"{args.muscle} from {args.recording.name}: NOT USED "
+                   f"({problems[0]})")
+        raise CommandError(f"{args.recording}: the fit of {args.muscle} is not fit to use: "
+                           f"{'; '.join(problems)}. {subject_file} was not changed; the fit is "
+                           f"drawn in {figure}")
     update = update_subject(subject_file, args.muscle, muscle,
                             note=f"from {args.recording.name}")
     figure_fit(result, figure, title=f"{args.muscle} from {args.recording.name}: RMS residual "
@@ -170,13 +187,17 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("identify_protocol.csv"),
                    help="schedule file to write (default: identify_protocol.csv)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
-    p.add_argument("--saturation-us", type=float, default=800.0,
+    p.add_argument("--saturation-us", type=number(20.0, PW, "µs (the stimulation ceiling)"),
+                   default=800.0,
                    help="pulse width of the fatigue test and recovery probes (default 800 µs, "
                    "the staircase's top; set it to the u_sat the staircase showed to follow "
                    "the paper exactly)")
-    p.add_argument("--max-us", type=float, default=800.0, help="last staircase step (µs)")
-    p.add_argument("--step-us", type=float, default=50.0, help="staircase increment (µs)")
-    p.add_argument("--rate-hz", type=float, default=100.0, help="rows per second (100)")
+    p.add_argument("--max-us", type=number(20.0, PW, "µs (the stimulation ceiling)"),
+                   default=800.0, help="last staircase step (µs)")
+    p.add_argument("--step-us", type=number(1.0, 500.0, "µs"), default=50.0,
+                   help="staircase increment (µs)")
+    p.add_argument("--rate-hz", type=number(10.0, 1000.0, "Hz"), default=100.0,
+                   help="rows per second (100)")
     p.set_defaults(run=cmd_protocol_identify)
 
     ident = sub.add_parser(
@@ -195,13 +216,14 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                        help="subject YAML to update (default: subject.yaml beside the "
                        "recording); with --synthetic, the subject (file or bundled name) "
                        "whose parameters make the recording (default: pilot)")
-    ident.add_argument("--beta", type=float, default=None,
+    ident.add_argument("--beta", type=number(0.0, 1.0), default=None,
                        help="value beta is held at (default: the subject file's entry, else "
                        "the pilot's Table I value for the channel)")
-    ident.add_argument("--stim-frequency-hz", type=float, default=25.0,
+    ident.add_argument("--stim-frequency-hz", type=number(1.0, 99.0, "Hz"), default=25.0,
                        help="stimulation frequency of the recording (default 25 Hz)")
-    ident.add_argument("--starts", type=int, default=4, help="multi-start count (default 4)")
-    ident.add_argument("--seed", type=int, default=0,
+    ident.add_argument("--starts", type=number(1, 64, integer=True), default=4,
+                       help="multi-start count (default 4)")
+    ident.add_argument("--seed", type=number(0, 2**31 - 1, integer=True), default=0,
                        help="seed of the random starts (and of the noise with --synthetic)")
     ident.add_argument("--figure", type=Path, default=None,
                        help="fit figure (default: RECORDING with .fit.png)")
@@ -211,11 +233,12 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     synth.add_argument("--truth", default=None, metavar="SCENARIO",
                        help="make the recording from a scenario's simulated subject's true "
                        "muscle (subject file + true_muscle_overrides), e.g. model_mismatch")
-    synth.add_argument("--f-max-n", type=float, default=400.0,
+    synth.add_argument("--f-max-n", type=number(0.0, 10000.0, "N", low_open=True), default=400.0,
                        help="force at full activation, rested (N; default 400)")
-    synth.add_argument("--noise-n", type=float, default=5.0,
+    synth.add_argument("--noise-n", type=number(0.0, 1000.0, "N"), default=5.0,
                        help="standard deviation of the sensor noise (N; default 5)")
-    synth.add_argument("--offset-n", type=float, default=0.0, help="sensor offset (N)")
+    synth.add_argument("--offset-n", type=number(-1000.0, 1000.0, "N"), default=0.0,
+                       help="sensor offset (N)")
     synth.add_argument("--schedule", type=Path, default=None,
                        help="schedule CSV to play (default: `hapc protocol identify`'s)")
     synth.add_argument("--force", action="store_true", help="overwrite RECORDING if it exists")

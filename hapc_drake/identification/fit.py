@@ -350,3 +350,28 @@ def _classify(theta: np.ndarray, cov: np.ndarray, corr: np.ndarray, lo: np.ndarr
                   else "correlated" if partners else "ok")
         out[name] = Estimate(name, value, se, status, "; ".join(notes))
     return out
+
+
+MIN_R2 = 0.8  # below this the model explains too little of the force to be used
+MAX_RESIDUAL_TO_NOISE = 3.0  # a fit this far above the sensor noise missed the data's shape
+
+
+def fit_problems(result: FitResult) -> list[str]:
+    """Why a fit must not go into a subject file (empty if it may): a failed or degenerate
+    fit (R² or a parameter not finite, F_max ≤ 0, R² below MIN_R2) or one whose residual is
+    far above the sensor noise (e.g. a force spike dominating it)."""
+    problems = []
+    if not np.all(np.isfinite(result.theta)):
+        bad = [n for n, v in zip(NAMES, result.theta, strict=True) if not np.isfinite(v)]
+        problems.append(f"parameters not finite: {', '.join(bad)}")
+    if not np.isfinite(result.r2) or result.r2 < MIN_R2:
+        problems.append(f"R² {result.r2:.4g} (need ≥ {MIN_R2})")
+    if not result.value("f_max_n") > 0:
+        problems.append(f"F_max {result.value('f_max_n'):.4g} N (need > 0: no force response)")
+    if not result.rms_n <= MAX_RESIDUAL_TO_NOISE * max(result.noise_n, 1e-9):
+        problems.append(f"RMS residual {result.rms_n:.4g} N is more than "
+                        f"{MAX_RESIDUAL_TO_NOISE:g}× the sensor noise {result.noise_n:.4g} N "
+                        "(the model misses the data's shape: a spike, drift or another "
+                        "protocol?)")
+    return problems
+

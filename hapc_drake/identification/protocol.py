@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hapc_drake import ceilings
+
 STAIRCASE, FATIGUE, RECOVERY, REST = "staircase", "fatigue", "recovery", "rest"
 
 
@@ -43,8 +45,9 @@ class ProtocolSpec:
             raise ValueError(f"baseline_s must be >= 0 (got {self.baseline_s})")
         if self.max_us < self.step_us:
             raise ValueError(f"max_us must be >= step_us = {self.step_us} (got {self.max_us})")
-        if self.max_us > 16000 or self.saturation_us > 16000:
-            raise ValueError("pulse widths must be <= 16000 µs (the stimulator's limit)")
+        if max(self.max_us, self.saturation_us) > ceilings.PULSE_WIDTH_US:
+            raise ValueError(f"pulse widths must be <= {ceilings.PULSE_WIDTH_US:g} µs (the "
+                             "stimulation ceiling)")
         if self.probe_on_s + self.probe_rest_s > self.recovery_s:
             raise ValueError("recovery_s must hold at least one probe (rest + pulse)")
 

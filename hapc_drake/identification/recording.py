@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses as dc
+import io
 import math
 from pathlib import Path
 
@@ -22,15 +23,31 @@ MIN_PROBES = 2           # recovery probes after the fatigue test
 
 
 class RecordingError(ConfigError):
-    """A recording that cannot be fitted; the message names file, column, row and allowed."""
+    """A recording that cannot be fitted; the message names file, column (None: the file as a
+    whole, e.g. not readable), row and allowed."""
 
-    def __init__(self, file: Path | str, column: str, problem: str, row: int | None = None,
-                 line: int | None = None):
-        where = f"column '{column}'"
+    def __init__(self, file: Path | str, column: str | None, problem: str,
+                 row: int | None = None, line: int | None = None):
+        where = "" if column is None else f"column '{column}'"
         if row is not None:
             where += f", row {row}" + (f" (line {line})" if line is not None else "")
         self.file, self.field, self.problem, self.row = str(file), column, problem, row
-        ValueError.__init__(self, f"{file}: {where}: {problem}")
+        ValueError.__init__(self, f"{file}: {where + ': ' if where else ''}{problem}")
+
+
+def _text(file: Path) -> str:
+    """The file's text, read as UTF-8 (a leading byte-order mark allowed); a RecordingError
+    naming the file and the reason when it cannot be read or is not UTF-8 text."""
+    try:
+        data = file.read_bytes()
+    except OSError as err:
+        raise RecordingError(file, None, f"cannot be read: {err.strerror}") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise RecordingError(file, None, f"not UTF-8 text (byte 0x{data[err.start]:02x} on line "
+                             f"{line}); save the recording as UTF-8 CSV") from None
 
 
 @dc.dataclass(frozen=True)
@@ -56,9 +73,11 @@ class Recording:
 
 def _parse(file: Path, need: list[str]) -> tuple[dict[str, list[float]], list[int]]:
     """Numbers of the `need` columns and the line number of each data row."""
-    with file.open(newline="") as f:
-        rows = [(i + 1, r) for i, r in enumerate(csv.reader(f))
+    try:
+        rows = [(i + 1, r) for i, r in enumerate(csv.reader(io.StringIO(_text(file), newline="")))
                 if r and not r[0].lstrip().startswith("#") and any(c.strip() for c in r)]
+    except csv.Error as err:
+        raise RecordingError(file, None, f"not a CSV file: {err}") from None
     allowed = ", ".join(f"{c} ({COLUMNS[c]})" for c in need)
     if not rows:
         raise RecordingError(file, "<header>", f"the file is empty; expected a header row with "
@@ -96,11 +115,13 @@ def _parse(file: Path, need: list[str]) -> tuple[dict[str, list[float]], list[in
 def read_recording(file: Path | str, require_force: bool = True) -> Recording:
     """Read and check a recording (or, with require_force=False, a schedule).
 
-    Raises FileNotFoundError, or RecordingError for missing columns, non-numbers, NaN/inf,
-    time that does not increase strictly, gaps over MAX_GAP_S, pulse widths outside
-    [0, 16000] µs, and fewer than two rows.
+    Raises FileNotFoundError, or RecordingError for a folder, an unreadable or non-UTF-8
+    file, missing columns, non-numbers, NaN/inf, time that does not increase strictly, gaps
+    over MAX_GAP_S, pulse widths outside [0, 16000] µs, and fewer than two rows.
     """
     file = Path(file)
+    if file.is_dir():
+        raise RecordingError(file, None, "is a folder; give the recording's CSV file")
     if not file.is_file():
         raise FileNotFoundError(f"{file}: no such file")
     need = list(COLUMNS) if require_force else ["time", "pulse_width"]

@@ -115,9 +115,11 @@ def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
 
     An existing file is read and validated first (a broken one is refused, untouched), then
     copied to `<file>.bak-<date-time>`; the new content is validated, written to a temporary
-    file beside it and moved into place, then read back.
+    file beside it (with its permissions) and moved into place, then read back. A symlink is
+    written through: the file it points to is updated and backed up beside itself.
     """
     file = Path(file)
+    real = file.resolve() if file.is_symlink() else file  # a link stays, to the updated file
     header: list[str] = []
     if file.exists():
         subject = load_subject(file)
@@ -140,13 +142,15 @@ def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
                                                                          else ""))
     text = "\n".join(header) + "\n" + yaml_dump_typed(new)
     backup = None
-    if file.exists():
-        backup = _backup_name(file)
-        shutil.copy2(file, backup)
-    file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = file.with_name(f".{file.name}.tmp-{os.getpid()}")
+    if real.exists():
+        backup = _backup_name(real)
+        shutil.copy2(real, backup)
+    real.parent.mkdir(parents=True, exist_ok=True)
+    tmp = real.with_name(f".{real.name}.tmp-{os.getpid()}")
     tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, file)
+    if backup is not None:
+        shutil.copymode(real, tmp)
+    os.replace(tmp, real)
     written = load_subject(file).muscles[channel]
     if written != muscle:  # would be a bug in the dump/load pair; say so loudly
         raise ConfigError(file, f"muscles.{channel}", f"read back as {written}, wrote {muscle}")

@@ -6,12 +6,17 @@ import json
 from pathlib import Path
 
 from hapc_drake.cli.common import (
+    INCOMPLETE,
     CommandError,
     UsageError,
-    prepare_out,
+    claim_out,
+    mark_complete,
+    read_claim,
+    release_out,
     results_folder_arguments,
     subject_argument,
 )
+from hapc_drake.cli.numbers import number
 from hapc_drake.rig.session import INJECTABLE, Injection
 
 EMULATE_CHOICES = ("both", "exo", "stimulator")
@@ -47,9 +52,7 @@ def cmd_rig(args: argparse.Namespace) -> int:
     from hapc_drake.config.scenario import load_scenario, validate_rig
 
     loaded = load_scenario(args.scenario, args.subject)
-    validate_rig(loaded.scenario, loaded.scenario_file)
-    if args.duration is not None and not (0.0 < args.duration <= 24 * 3600):
-        raise UsageError(f"--duration must be in (0, 86400] s (got {args.duration})")
+    validate_rig(loaded.scenario, loaded.scenario_file, loaded.subject)
     try:
         injections = tuple(Injection.parse(text) for text in args.inject)
     except ValueError as err:
@@ -60,7 +63,7 @@ def cmd_rig(args: argparse.Namespace) -> int:
         if device is not None and device not in emulate:
             raise UsageError(f"--inject {injection.kind}: needs an emulated {device} "
                              f"(--emulate {device})")
-    out = prepare_out(args.out, f"{loaded.scenario.name}-rig", args.force)
+    out = claim_out(args.out, f"{loaded.scenario.name}-rig", args.force, "hapc rig")
     from hapc_drake.rig.session import run_session
 
     s = loaded.scenario
@@ -77,7 +80,9 @@ def cmd_rig(args: argparse.Namespace) -> int:
                               can_channel=args.can_channel, duration_s=args.duration,
                               injections=injections, quiet=args.quiet)
     except (TransportError, CanTransportError, RehaMove3Error) as err:
+        release_out(out)  # a device that did not open wrote nothing: leave the folder empty
         raise CommandError(f"the rig's devices: {err}") from None
+    mark_complete(out)  # summary and figures written: the session folder is whole
     print_timing(summary)
     print(f"session: {out.resolve()}")
     return 0
@@ -92,6 +97,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     if not (folder / "ticks.csv").is_file() or not (folder / "scenario.yaml").is_file():
         raise FileNotFoundError(f"{folder}: not a rig session folder (needs ticks.csv and "
                                 "scenario.yaml)")
+    claim = read_claim(folder)
+    if claim is not None and claim.running():
+        raise CommandError(f"{folder}: the session is still running ({claim}); report it once "
+                           "it has ended")
     loaded = load_scenario(str(folder / "scenario.yaml"))
     previous = folder / "summary.json"
     rig = json.loads(previous.read_text()).get("rig", {}) if previous.is_file() else {}
@@ -102,6 +111,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise UsageError(str(err)) from None
     print(f"{folder / 'summary.json'}: {summary['whole_run']['duration_s']} s of ticks, cycles "
           f"{summary['cycles_completed']}; figures remade")
+    if claim is not None:
+        print(f"session interrupted: {folder / INCOMPLETE} is there ({claim}): the session did "
+              "not end cleanly, this report covers the ticks it recorded; the marker stays")
     return 0
 
 
@@ -121,7 +133,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                      help="the RehaMove3's serial device (default: rig.stimulator.port)")
     rig.add_argument("--can-channel", default=None,
                      help="the Exo-H3's CAN channel (default: rig.exo.channel)")
-    rig.add_argument("--duration", type=float, default=None,
+    rig.add_argument("--duration", type=number(0.1, 24 * 3600.0, "s"), default=None,
                      help="stop after this many seconds (default: the scenario's duration_s, "
                      "else until Ctrl-C)")
     rig.add_argument("--inject", action="append", default=[], metavar="KIND@S",

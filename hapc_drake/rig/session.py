@@ -39,7 +39,8 @@ from hapc_drake.rig.runner import (
 )
 from hapc_drake.rig.station import RigDevices, make_rig_station, open_devices
 
-STATUS_EVERY_S = 0.5
+STATUS_EVERY_S = 0.5       # the status line, redrawn on a terminal
+LOG_STATUS_EVERY_S = 5.0   # a plain status line when stderr is not a terminal (a log)
 
 # Faults a user (or a test) can inject into emulated devices: name → (device, what it does).
 INJECTABLE = {
@@ -125,10 +126,11 @@ def warm_up(loaded: LoadedScenario) -> None:
 
 
 def _status(t: float, signals: dict, stats: RunStats, fault) -> str:
+    """The live status: session time, cycles, tracking error, missed deadlines, fault."""
     err = np.rad2deg(np.sqrt(np.mean(signals["tracking"][TRACKING.err] ** 2)))
     cycles = signals["gait"][GAIT.cycle]
-    return (f"\r  t {t:6.1f} s | cycles R {int(cycles[0])} L {int(cycles[1])} | error "
-            f"{err:4.1f}° | missed deadlines {stats.missed_deadlines} | fault {fault.code}   ")
+    return (f"  t {t:6.1f} s | cycles R {int(cycles[0])} L {int(cycles[1])} | error "
+            f"{err:4.1f}° | missed deadlines {stats.missed_deadlines} | fault {fault.code}")
 
 
 def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None = None,
@@ -149,6 +151,9 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
     recorder: SessionRecorder | None = None
     ended, hooks = "duration reached", []
     pending = sorted(injections, key=lambda i: i.at_s)
+    # On a terminal one line redrawn with \r; in a log (CI, a pipe) a plain line now and then.
+    tty = sys.stderr.isatty()
+    status_every = STATUS_EVERY_S if tty else LOG_STATUS_EVERY_S
     with stop_on_signals() as stop, shutdown_guard(devices.shutdown_steps()) as shutdown:
         try:
             out.mkdir(parents=True, exist_ok=True)
@@ -193,9 +198,10 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                     hook = apply_injection(pending.pop(0), devices)
                     if hook is not None:
                         hooks.append(hook)
-                if not quiet and time.monotonic() - last_status[0] >= STATUS_EVERY_S:
+                if not quiet and time.monotonic() - last_status[0] >= status_every:
                     last_status[0] = time.monotonic()
-                    sys.stderr.write(_status(t, signals, stats, fault))
+                    status = _status(t, signals, stats, fault)
+                    sys.stderr.write(f"\r{status}   " if tty else f"{status}\n")
                     sys.stderr.flush()
 
             run_realtime(step, period, duration_s or s.duration_s,
@@ -208,8 +214,8 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             raise
         finally:
             gc.unfreeze()
-            if not quiet:
-                sys.stderr.write("\n")
+            if not quiet and tty:
+                sys.stderr.write("\n")  # ends the redrawn line
             if recorder is not None:
                 recorder.close()
     rig = {"ended": ended, "emulated": sorted(devices.emulated),

@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
+from hapc_drake import ceilings
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.ports import StationFault
 from hapc_drake.rig.devices.exo_h3 import ExoH3Link
@@ -86,8 +87,9 @@ def open_devices(loaded: LoadedScenario, emulate: set[str] | None = None,
         caps = [loaded.subject.muscles[c].pw_cap_us for c in s.channels] or [1.0]
         stream = SerialStream(port)
         closers.append(stream.close)
-        stimulator = RehaMove3(stream, max_width_us=min(max(caps), RM3_LL_MAX_POINT_US),
-                               max_current_ma=rig.stimulator.current_cap_ma,
+        current_cap = min(rig.stimulator.current_cap_ma, ceilings.CURRENT_MA)
+        widest = min(max(caps), RM3_LL_MAX_POINT_US, ceilings.widest_pulse_us(current_cap))
+        stimulator = RehaMove3(stream, max_width_us=widest, max_current_ma=current_cap,
                                gap_us=rig.stimulator.gap_us)
         stimulator.initialise()
         interface, channel = rig.exo.interface, can_channel or rig.exo.channel

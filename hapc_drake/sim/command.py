@@ -5,12 +5,15 @@ import sys
 import time
 
 from hapc_drake.cli.common import (
-    UsageError,
-    prepare_out,
+    claim_out,
+    mark_complete,
     progress_bar,
+    release_out,
     results_folder_arguments,
     subject_argument,
 )
+from hapc_drake.cli.numbers import number
+from hapc_drake.config.limits import MAX_SIMULATED_S
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -18,9 +21,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hapc_drake.config.scenario import load_scenario  # deferred: keeps --help fast
 
     loaded = load_scenario(args.scenario, args.subject)  # every check, before anything runs
-    if args.duration is not None and args.duration <= 0:
-        raise UsageError(f"--duration must be > 0 s (got {args.duration})")
-    out = prepare_out(args.out, loaded.scenario.name, args.force)
+    loaded.check_simulated_duration(args.duration)
+    out = claim_out(args.out, loaded.scenario.name, args.force, "hapc simulate")
     s = loaded.scenario
     print(f"scenario {s.name} ({loaded.scenario_file}), subject {loaded.subject.name}, "
           f"controller {s.controller.variant}, {loaded.total_cycles} human cycles, "
@@ -31,14 +33,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hapc_drake.sim.simulate import simulate
 
     print("building the diagram (the very first run also compiles the kernels, ~10 s)")
-    log = simulate(loaded, duration_s=args.duration,
-                   on_progress=None if args.quiet else progress_bar(sys.stderr))
+    try:
+        log = simulate(loaded, duration_s=args.duration,
+                       on_progress=None if args.quiet else progress_bar(sys.stderr))
+    except Exception:  # an error, before anything is written: the folder is left as it was
+        release_out(out)  # (Ctrl-C is no Exception: the folder stays marked unfinished)
+        raise
     w = log.wall_s
     print(f"simulated {w['simulated']:.1f} s in {w['simulate']:.2f} s wall "
           f"({w['simulated'] / w['simulate']:.0f}x real time; build {w['build']:.2f} s)")
     started = time.perf_counter()
     summary = write_results(out, loaded, log)
     figures = write_figures(out, align(log, len(s.channels)), loaded)
+    mark_complete(out)  # every file is written: the folder is whole
     print(f"wrote results in {time.perf_counter() - started:.1f} s")
     for name, m in [("whole run", summary["whole_run"]), *summary["behaviours"].items()]:
         if m is None:
@@ -64,6 +71,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("scenario", help="bundled scenario name or path to a scenario YAML file")
     results_folder_arguments(sim, "results/<scenario>-<date-time>")
     subject_argument(sim)
-    sim.add_argument("--duration", type=float, default=None,
-                     help="simulate only this many seconds (default: all the human's cycles)")
+    sim.add_argument("--duration", type=number(0.1, MAX_SIMULATED_S, "s"), default=None,
+                     help="simulate only this many seconds, at most "
+                     f"{MAX_SIMULATED_S:g} (default: all the human's cycles)")
     sim.set_defaults(run=cmd_simulate)

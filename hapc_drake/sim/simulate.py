@@ -1,10 +1,12 @@
 """Assemble station + controller for a scenario, simulate it with progress, and return the
 100 Hz logs (pure data; writing files and figures is elsewhere)."""
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
@@ -12,11 +14,26 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import make_controller
 from hapc_drake.results.run_log import RunLog
+from hapc_drake.sim.errors import SimulationDivergedError
 from hapc_drake.sim.station import make_sim_station, start_on_intention
 
 LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
                      "r_fesb", "exo.torque", "fes.pulse_width")
 LOGGED_STATION = ("sim.human_state", "sim.true_muscle_state")
+DIVERGED_RAD = math.pi  # no hip or knee of a walking leg gets half a turn from upright
+
+
+def check_joints(q: np.ndarray, t: float, scenario_file: object) -> None:
+    """Raise SimulationDivergedError if a joint angle (rad) is not finite or beyond DIVERGED_RAD."""
+    if np.all(np.isfinite(q)) and np.max(np.abs(q)) <= DIVERGED_RAD:
+        return
+    from hapc_drake.ports import JOINT_NAMES
+
+    worst = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
+    raise SimulationDivergedError(
+        f"{scenario_file}: the simulation diverged at t = {t:.2f} s ({JOINT_NAMES[worst]} at "
+        f"{np.rad2deg(q[worst]):.0f}°); nothing was written. Check the human's gains and "
+        "period and the plant's time step")
 
 
 @dataclass
@@ -72,6 +89,7 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None,
              on_progress: ProgressCallback | None = None) -> RunLog:
     """Run the scenario (see `run_duration`) and return the logs; wall_s has 'build'
     (diagram and first tick: startup), 'simulate' and 'simulated' (s)."""
+    loaded.check_simulated_duration(duration_s)
     t0 = time.perf_counter()
     parts = assemble(loaded)
     human = parts.station.GetSubsystemByName("human")
@@ -85,9 +103,16 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None,
     t1 = time.perf_counter()
     chunk = max(1.0, end / 100)
     t = simulator.get_context().get_time()
+    joints = parts.station.GetOutputPort("joint.position")
+    station_context = parts.station.GetMyContextFromRoot(context)
     while t < end - 1e-9:
         t = min(end, t + chunk)
-        simulator.AdvanceTo(t)
+        try:
+            simulator.AdvanceTo(t)
+        except RuntimeError as err:  # the plant's solver gave up: a diverged state
+            raise SimulationDivergedError(f"{loaded.scenario_file}: the simulation failed near t = "
+                                     f"{t:.2f} s ({err}); nothing was written") from None
+        check_joints(joints.Eval(station_context), t, loaded.scenario_file)
         if on_progress is not None:
             on_progress(t / end, time.perf_counter() - t1)
     t2 = time.perf_counter()

@@ -6,6 +6,7 @@ reads the acknowledgements (what was delivered, electrode errors, transport trou
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from hapc_drake import ceilings
 from hapc_drake.rig.devices.rehamove3 import EventKind, RehaMove3
 from hapc_drake.rig.drivers.timing import ACT_DELAY_S, sense_offset
 from hapc_drake.rig.safety import (
@@ -39,8 +40,10 @@ class RehaMove3Stimulator(LeafSystem):
         self.client, self._supervisor, self._ramp = client, supervisor, ramp
         self._device_channel = list(device_channel)
         self._scenario_channel = {d: i for i, d in enumerate(device_channel)}
-        self._cap = np.asarray(cap_us, dtype=float)
-        self._current = safe_current_ma(current_ma, current_cap_ma)
+        # The last line of defence: the package's ceilings, whatever the files said.
+        self._current = safe_current_ma(current_ma, min(current_cap_ma, ceilings.CURRENT_MA))
+        self._cap = np.minimum(np.asarray(cap_us, dtype=float),
+                               ceilings.widest_pulse_us(max(self._current, 1e-9)))
         self._widths = [0.0] * 4
         self.pulses_sent = 0
         self._command = self.DeclareVectorInputPort("fes.pulse_width", k)
