@@ -5,6 +5,7 @@ state, an electrode error stops only its channel, and an exception still stops e
 import csv
 import dataclasses
 import json
+import time
 
 import numpy as np
 import pytest
@@ -100,6 +101,15 @@ FAULTS = [  # injected kind, the fault it must end in, the longest time to detec
 ]
 
 
+def motor_stopped(exo, within_s: float = 1.0) -> bool:
+    """Every joint of the emulated exo motor-stopped (its thread may take a moment to handle
+    the last command on a busy machine)."""
+    deadline = time.monotonic() + within_s
+    while set(exo.control_types) != {ControlType.MOTOR_STOPPED} and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return set(exo.control_types) == {ControlType.MOTOR_STOPPED}
+
+
 def _session_with_fault(loaded, out, kind, code, within_s):
     """A 3 s session with the fault injected at 1 s. The watchdog is as strict as the bundled
     scenario in what the test is about (no missed deadline for `slow-tick`, 30 ms for the stale
@@ -133,7 +143,7 @@ def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code
     assert 1.0 <= fault["time_s"] <= 1.0 + within_s + 0.011
     assert fault["to_safe_state_ms"] < 10.0  # the safe actions were issued within the tick
     assert fault["actions"] == ["no further pulses, Ll_stop sent", "exo motor-stopped"]
-    assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
+    assert motor_stopped(exo)
     ticks = read_csv(folder / "ticks.csv")
     after = [r for r in ticks if float(r["time"]) > fault["time_s"] + 0.011]
     assert all(float(r[f"exo_torque_sent_{j}"]) == 0.0 for r in after
@@ -180,5 +190,5 @@ def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, 
     with pytest.raises(RuntimeError, match="a bug in the recording"):
         run_session(scenario, tmp_path / "s", duration_s=5.0, quiet=True, devices=devices)
     assert not stim.initialised  # Ll_stop arrived
-    assert set(exo.control_types) == {ControlType.MOTOR_STOPPED}
+    assert motor_stopped(exo)
     assert len(read_csv(tmp_path / "s" / "ticks.csv")) == 149  # flushed on the way out

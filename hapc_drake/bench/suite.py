@@ -184,6 +184,45 @@ def case_comparison(scenario: str, cycles: int | None) -> dict:
             "variants": loaded.scenario.variants}
 
 
+SWEEP_SPEC = """name: sweep_throughput
+scenario: high_low_error
+duration_s: {duration}
+seeds: {seeds}
+grid:
+  controller.phi_e: [0.9, 0.95, 0.98, 0.99]
+"""
+
+
+def case_sweep_throughput(quick: bool) -> dict:
+    """Cases per minute of `hapc sweep` on a LocalCluster of 1 and of 2 workers (workers
+    warmed up first: they import and load the kernels once), and the per-case overhead
+    (build, first tick, summary) beside the simulation itself."""
+    from hapc_drake.sweep.runner import connect, run_cases
+    from hapc_drake.sweep.spec import load_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "throughput.yaml"
+        spec.write_text(SWEEP_SPEC.format(duration=5 if quick else 20,
+                                          seeds=[1, 2] if quick else [1, 2, 3, 4]))
+        cases = [(c.id, c.loaded, None) for c in load_sweep(str(spec)).cases]
+    rates, walls, overhead = {}, {}, []
+    for workers in (1, 2):
+        cluster = connect(None, workers)
+        try:
+            run_cases(cluster, cases[:workers], lambda _: None)  # warm-up
+            results: list = []
+            started = time.perf_counter()
+            run_cases(cluster, cases, results.append)
+            walls[workers] = time.perf_counter() - started
+        finally:
+            cluster.close()
+        rates[workers] = 60.0 * len(cases) / walls[workers]
+        overhead += [r.wall_s["case"] - r.wall_s["simulate"] for r in results if r.summary]
+    return {"name": "sweep_throughput", "wall_s_median": walls[2], "wall_s_serial": walls[1],
+            "jobs": 2, "speedup": walls[1] / walls[2], "cases": len(cases),
+            "cases_per_minute": rates, "overhead_s_median": float(np.median(overhead))}
+
+
 def case_opensim(osim: Path, duration_s: float) -> dict:
     """The OpenSim peer (see hapc_drake.bench.opensim_peer), following the same reference motion
     when it is at hand; raises PeerUnavailable without opensim."""
@@ -211,6 +250,8 @@ def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> di
     say("case comparison_parallel ...")
     cases.append(case_parallel_floor(10_000_000 if quick else 60_000_000))
     cases.append(case_comparison("controller_comparison", 3 if quick else None))
+    say("case sweep_throughput ...")
+    cases.append(case_sweep_throughput(quick))
     say("case opensim_peer ...")
     from hapc_drake.bench.opensim_peer import PeerUnavailable
 
@@ -248,6 +289,10 @@ def table(result: dict) -> str:
         if "speedup" in c:
             notes.append(f"{c['jobs']} jobs: speed-up {c['speedup']:.2f}x "
                          f"(serial {c['wall_s_serial']:.1f} s)")
+        if "cases_per_minute" in c:
+            per = c["cases_per_minute"]
+            notes.append(f"{c['cases']} cases: {per[1]:.0f}/min on 1 worker, {per[2]:.0f}/min "
+                         f"on 2; per-case overhead {c['overhead_s_median']:.2f} s")
         lines.append(f"{c['name']:26s} {_cell(c, 'wall_s_median', '16.3f')} "
                      f"{_cell(c, 'realtime_factor', '12.1f')} {_cell(c, 'per_tick_us', '9.1f')} "
                      f"{_cell(c, 'vs_opensim', '11.1f')}  {'; '.join(notes)}")

@@ -192,6 +192,23 @@ def claim_out(out: Path | None, name: str, force: bool, command: str) -> Path:
     `command`, pid, host and start time) made atomically, so a second run into it is refused;
     `mark_complete` removes it once every file is written, so a run cut short stays marked."""
     out = prepare_out(out, name, force)
+    _write_claim(out, command)
+    return out
+
+
+def reclaim_out(out: Path, command: str) -> Path:
+    """An interrupted run's folder, claimed again to finish it (`hapc sweep --resume`): refused
+    while its claiming process still runs; its old INCOMPLETE marker is replaced by ours."""
+    claim = read_claim(out)
+    if claim is not None and claim.running():
+        raise FileExistsError(f"--out {out}: another run is writing it now ({claim})")
+    (out / INCOMPLETE).unlink(missing_ok=True)
+    _write_claim(out, command)
+    return out
+
+
+def _write_claim(out: Path, command: str) -> None:
+    """Create `out`/INCOMPLETE atomically, saying who claimed the folder and when."""
     marker = out / INCOMPLETE
     try:
         fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -206,7 +223,6 @@ def claim_out(out: Path | None, name: str, force: bool, command: str) -> Path:
                 "file once every one of its files is written.\n"
                 f"command: {command}\npid: {os.getpid()}\nhost: {socket.gethostname()}\n"
                 f"started: {datetime.now():%Y-%m-%d %H:%M:%S}\n")
-    return out
 
 
 def mark_complete(folder: Path) -> None:

@@ -1,6 +1,6 @@
 """The `hapc` command line: assembles the commands each concern declares (simulate, compare,
-rig, report, bench, scenarios, protocol identify, identify) and turns their errors into one
-line and exit code 2."""
+sweep, rig, report, bench, scenarios, protocol identify, identify) and turns their errors into
+one line and exit code 2."""
 
 import argparse
 import sys
@@ -16,9 +16,10 @@ from hapc_drake.identification import command as identification_command
 from hapc_drake.rig import command as rig_command
 from hapc_drake.sim import command as sim_command
 from hapc_drake.sim.errors import SimulationDivergedError
+from hapc_drake.sweep import command as sweep_command
 
-COMMANDS = (sim_command, comparison_command, rig_command, bench_command, config_command,
-            identification_command)
+COMMANDS = (sim_command, comparison_command, sweep_command, rig_command, bench_command,
+            config_command, identification_command)
 
 
 class HapcParser(argparse.ArgumentParser):

@@ -1,4 +1,5 @@
-"""Locate bundled data (models/, scenarios/) in a source checkout and after `pip install .`."""
+"""Locate bundled data (models/, scenarios/, sweeps/) in a source checkout and after
+`pip install .`."""
 
 from __future__ import annotations
 
@@ -29,6 +30,11 @@ def scenarios_dir() -> Path:
     return _package_dir("hapc_drake.scenarios", "scenarios")
 
 
+def sweeps_dir() -> Path:
+    """Directory holding the bundled sweep YAML files (`hapc sweep`)."""
+    return _package_dir("hapc_drake.sweeps", "sweeps")
+
+
 def _resolve(name_or_path: str, folder: Path, kind: str) -> Path:
     """A bundled name (without .yaml) or a path to a YAML file; clear error if neither exists."""
     candidate = Path(name_or_path)
@@ -50,6 +56,11 @@ def _resolve(name_or_path: str, folder: Path, kind: str) -> Path:
 def resolve_scenario(name_or_path: str) -> Path:
     """Path of a scenario given as a bundled name (e.g. 'high_low_error') or a file path."""
     return _resolve(name_or_path, scenarios_dir(), "scenario")
+
+
+def resolve_sweep(name_or_path: str) -> Path:
+    """Path of a sweep given as a bundled name (a file of sweeps/, without .yaml) or a path."""
+    return _resolve(name_or_path, sweeps_dir(), "sweep")
 
 
 def resolve_subject(name_or_path: str, relative_to: Path | None = None) -> Path:

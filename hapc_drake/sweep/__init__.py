@@ -1,0 +1,1 @@
+"""Parameter sweeps: many scenario cases expanded from one sweep file (`hapc sweep`)."""

@@ -1,0 +1,203 @@
+"""`hapc sweep SPEC`: every case of a sweep file on Dask (a LocalCluster here, or a running
+scheduler), each case's summary in DIR/cases/<case>/, one cases.csv, and the figures."""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from hapc_drake.cli.common import (
+    UsageError,
+    claim_out,
+    mark_complete,
+    reclaim_out,
+    results_folder_arguments,
+)
+from hapc_drake.cli.numbers import number
+
+
+class SweepProgress:
+    """Cases done and failed with an ETA: one redrawn line on a terminal, else a plain line
+    every 10 % (nothing with `quiet`)."""
+
+    def __init__(self, total: int, quiet: bool, stream=sys.stderr):
+        self.total, self.quiet, self.stream = total, quiet, stream
+        self.done = self.failed = 0
+        self.started = time.perf_counter()
+        self._next_tenth = 1
+
+    def update(self, ok: bool) -> None:
+        """One more case finished (ok or failed)."""
+        self.done += 1
+        self.failed += 0 if ok else 1
+        if self.quiet or self.total == 0:
+            return
+        elapsed = time.perf_counter() - self.started
+        eta = elapsed / self.done * (self.total - self.done)
+        line = (f"cases {self.done}/{self.total} done, {self.failed} failed, "
+                f"{elapsed:5.0f} s, ETA {eta:4.0f} s")
+        if self.stream.isatty():
+            self.stream.write(f"\r  {line}" + ("\n" if self.done == self.total else ""))
+        elif self.done * 10 >= self._next_tenth * self.total:
+            self._next_tenth = self.done * 10 // self.total + 1
+            self.stream.write(f"  {line}\n")
+        self.stream.flush()
+
+
+def report_analysis(out: Path, sweep, rows: list[dict]) -> list[Path]:
+    """The spec's `analysis` (findings, personalise), written to JSON and said; its figures."""
+    from hapc_drake.sweep import analysis
+    from hapc_drake.sweep.plots import figure_findings
+
+    kind = sweep.spec.analysis
+    if kind == "findings":
+        result = analysis.findings_robustness(rows, sweep.paths)
+        (out / "findings.json").write_text(json.dumps(
+            {"patients": result.patients, "share": result.share,
+             "findings": analysis.FINDINGS}, indent=2) + "\n")
+        print(f"the paper's findings over {result.patients} patients (grid × seeds):")
+        for key, text in analysis.FINDINGS.items():
+            print(f"  {100 * result.share[key]:5.1f} %  {text}")
+        figure = out / "findings.png"
+        figure_findings(figure, sweep.paths, result)
+        return [figure] if figure.is_file() else []
+    if kind == "personalise":
+        default = {p: sweep.base_value(p) for p in sweep.paths}
+        chosen = analysis.personalise(rows, sweep.paths, default)
+        if chosen is None:
+            print("personalise: the default setting is not among the cases; nothing to compare")
+            return []
+        (out / "personalised.json").write_text(json.dumps(
+            {"choice": chosen.choice, "default": chosen.default, "cost_sum": chosen.cost,
+             "chosen_metrics": chosen.chosen_metrics, "default_metrics": chosen.default_metrics,
+             "candidates": chosen.candidates}, indent=2) + "\n")
+        d, c = chosen.default_metrics, chosen.chosen_metrics
+        print(f"lowest normalised cost sum {chosen.cost:.3f} (default 4) among "
+              f"{chosen.candidates} settings with a tracking error ≤ the default's "
+              f"{d[analysis.COSTS[0]]:.3f}°:")
+        for m in analysis.COSTS:
+            print(f"  {m}: {c[m]:.4g} (default {d[m]:.4g}, {100 * (c[m] / d[m] - 1):+.1f} %)"
+                  if d[m] else f"  {m}: {c[m]:.4g} (default 0)")
+        print("paste into the scenario:\n" + analysis.scenario_snippet(chosen.choice))
+    return []
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Check the whole sweep, run the cases still to run, write the tables and figures."""
+    from hapc_drake.results.tables import write_inputs
+    from hapc_drake.sweep.plots import write_sweep_figures
+    from hapc_drake.sweep.runner import connect, run_cases
+    from hapc_drake.sweep.spec import load_sweep, resolved_spec_yaml
+    from hapc_drake.sweep.tables import metric_values, write_cases_csv
+
+    sweep = load_sweep(args.spec)  # every case resolved and validated before anything runs
+    resolved = resolved_spec_yaml(sweep)
+    name = sweep.spec.name
+    if args.resume:
+        if args.out is None or not (args.out / "sweep.yaml").is_file():
+            raise UsageError("--resume needs --out DIR of an earlier run of this sweep (with "
+                             "its sweep.yaml)")
+        if (args.out / "sweep.yaml").read_text(encoding="utf-8") != resolved:
+            raise UsageError(f"--resume: {args.out / 'sweep.yaml'} is another sweep (or this "
+                             "one changed); resume only the same spec, or choose a new --out")
+        out = reclaim_out(args.out, "hapc sweep")
+    else:
+        out = claim_out(args.out, f"{name}-sweep", args.force, "hapc sweep")
+        (out / "sweep.yaml").write_text(resolved, encoding="utf-8")
+    cases_dir = out / "cases"
+    todo = []
+    for case in sweep.cases:
+        folder = cases_dir / case.id
+        if (folder / "summary.json").is_file():
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        write_inputs(folder, case.loaded, "hapc simulate")
+        keep = str(folder / "results") if args.keep_results else None
+        if keep is not None and Path(keep).exists():  # a case cut short last time: aside
+            Path(keep).rename(folder / f"results.old-{time.time_ns()}")
+        todo.append((case.id, case.loaded, keep))
+    progress = SweepProgress(len(todo), args.quiet)
+    where = args.scheduler or "a local Dask cluster"
+    if todo:
+        cluster = connect(args.scheduler, args.workers)
+        print(f"sweep {name} ({sweep.file}): {len(sweep.cases)} cases, {len(todo)} to run on "
+              f"{where} with {cluster.workers} worker(s); results in {out}")
+        overhead = []
+
+        def record(result) -> None:
+            folder = cases_dir / result.case
+            if result.summary is not None:
+                (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+                (folder / "error.txt").unlink(missing_ok=True)
+                overhead.append(result.wall_s["case"] - result.wall_s["simulate"])
+            else:
+                (folder / "error.txt").write_text(f"{result.error}\n\n"
+                                                  f"{result.wall_s.get('traceback', '')}")
+            progress.update(result.summary is not None)
+
+        try:
+            run_cases(cluster, todo, record)
+        except KeyboardInterrupt:
+            print(f"hapc: interrupted: {progress.done} of {len(todo)} cases finished; the rest "
+                  f"run with `hapc sweep {args.spec} --out {out} --resume`", file=sys.stderr)
+            return 130
+        finally:
+            cluster.close()
+        if overhead:
+            overhead.sort()
+            print(f"per-case overhead (build, first tick, summary; median): "
+                  f"{overhead[len(overhead) // 2]:.2f} s")
+    else:
+        print(f"sweep {name}: all {len(sweep.cases)} cases already have a summary in {out}")
+    rows = []
+    for case in sweep.cases:
+        folder = cases_dir / case.id
+        row = {"case": case.id, "values": case.values, "seed": case.seed,
+               "variant": case.variant}
+        if (folder / "summary.json").is_file():
+            summary = json.loads((folder / "summary.json").read_text())
+            row.update(status="ok", metrics=metric_values(summary))
+        else:
+            error = (folder / "error.txt").read_text().split("\n", 1)[0]
+            row.update(status="failed", error=error)
+        rows.append(row)
+    write_cases_csv(out / "cases.csv", sweep.paths, rows)
+    figures = write_sweep_figures(out, sweep, rows)
+    figures += report_analysis(out, sweep, rows)
+    mark_complete(out)
+    failed = [r["case"] for r in rows if r["status"] != "ok"]
+    print(f"wrote {out / 'cases.csv'} ({len(rows)} cases, {len(failed)} failed) and "
+          f"{len(figures)} figure(s)")
+    if failed:
+        print(f"failed: {', '.join(failed[:10])}{' …' if len(failed) > 10 else ''} (each "
+              "case's error.txt says why; rerun them with --resume)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    """Declare `hapc sweep` on the `hapc` parser."""
+    sweep = sub.add_parser(
+        "sweep", help="run a sweep of scenarios on Dask (a local cluster, or a scheduler)",
+        description="Expand a sweep file (a base scenario, a grid over dotted scenario paths, "
+        "random draws, seeds, variants) into cases, check every case, run them on Dask and "
+        "write DIR/cases/<case>/summary.json, DIR/cases.csv and figures of each metric against "
+        "each swept parameter. A case's numbers equal `hapc simulate "
+        "DIR/cases/<case>/scenario.yaml`.")
+    sweep.add_argument("spec", help="bundled sweep name (findings_robustness, "
+                       "personalise_pilot) or a path to a sweep YAML file")
+    results_folder_arguments(sweep, "results/<name>-sweep-<date-time>; with --resume, the "
+                             "earlier run's folder")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a "
+                       "LocalCluster on this machine); its workers need hapc-drake installed "
+                       "and, with --keep-results, this folder on a shared filesystem")
+    sweep.add_argument("--workers", type=number(1, 512, integer=True), default=None,
+                       help="local worker processes (default: one per CPU; ignored with "
+                       "--scheduler)")
+    sweep.add_argument("--resume", action="store_true",
+                       help="run only the cases of --out that have no summary yet")
+    sweep.add_argument("--keep-results", action="store_true",
+                       help="also write each case's whole results folder (ticks.csv, figures)")
+    sweep.set_defaults(run=cmd_sweep)

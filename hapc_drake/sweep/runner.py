@@ -1,0 +1,102 @@
+"""Run a sweep's cases on Dask: a LocalCluster of single-threaded worker processes by default,
+or any running scheduler (`dask scheduler`, dask-jobqueue, Kubernetes) by address. A worker
+imports Drake and loads the compiled kernels once and then runs many cases; each case travels
+as its resolved scenario and comes back as its small summary (the logs stay in the worker)."""
+
+import logging
+import os
+import time
+import traceback
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hapc_drake.config.scenario import LoadedScenario
+
+
+@dataclass
+class CaseResult:
+    """What a case sends back: its summary (None if it failed), the error, its wall times."""
+
+    case: str
+    summary: dict | None
+    error: str = ""
+    wall_s: dict[str, float] = field(default_factory=dict)
+
+
+def run_case(case: str, loaded: LoadedScenario, keep: str | None = None) -> CaseResult:
+    """In a worker: simulate one case and summarise it exactly as `hapc simulate` does (with
+    `keep`, also write its whole results folder there); a failure is returned, not raised, so
+    the other cases go on."""
+    started = time.perf_counter()
+    try:
+        from hapc_drake.results.tables import align, summary, write_results
+        from hapc_drake.sim.simulate import simulate
+
+        log = simulate(loaded)
+        done = time.perf_counter()
+        if keep is not None:
+            from hapc_drake.results.plots import write_figures
+
+            out = Path(keep)
+            out.mkdir(parents=True, exist_ok=False)
+            result = write_results(out, loaded, log)
+            write_figures(out, align(log, len(loaded.scenario.channels)), loaded)
+        else:
+            result = summary(align(log, len(loaded.scenario.channels)), loaded, log.wall_s)
+        wall = dict(log.wall_s, summarise=time.perf_counter() - done,
+                    case=time.perf_counter() - started)
+        return CaseResult(case, result, wall_s=wall)
+    except Exception as err:  # recorded in cases.csv; the traceback goes to the case's folder
+        detail = traceback.format_exc()
+        return CaseResult(case, None, f"{type(err).__name__}: {err}", {"traceback": detail})
+
+
+@dataclass
+class Cluster:
+    """The Dask client and, for an embedded run, the LocalCluster it owns."""
+
+    client: object
+    local: object | None
+    workers: int
+
+    def close(self) -> None:
+        """Close the client, and stop the embedded cluster's workers."""
+        self.client.close()
+        if self.local is not None:
+            self.local.close()
+
+
+def connect(scheduler: str | None, workers: int | None) -> Cluster:
+    """A client of the scheduler at `scheduler` (tcp://HOST:PORT), or of a new LocalCluster of
+    `workers` single-threaded processes (default: one per CPU)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler, timeout="10s")
+        return Cluster(client, None, len(client.scheduler_info()["workers"]))
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # the workers inherit it
+    n = workers or len(os.sched_getaffinity(0))
+    local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                         dashboard_address=None, silence_logs=logging.ERROR)
+    return Cluster(Client(local), local, n)
+
+
+def run_cases(cluster: Cluster, cases: list[tuple[str, LoadedScenario, str | None]],
+              on_result: Callable[[CaseResult], None]) -> None:
+    """Submit every (case id, resolved scenario, keep folder) and hand each result to
+    `on_result` as it arrives (in completion order)."""
+    from distributed import as_completed
+
+    run = uuid.uuid4().hex[:8]  # task keys unique to this call (a scheduler may be shared)
+    futures = [cluster.client.submit(run_case, case, loaded, keep,
+                                     key=f"hapc-case-{case}-{run}", pure=False)
+               for case, loaded, keep in cases]
+    try:
+        for future in as_completed(futures):
+            on_result(future.result())
+            future.release()
+    except BaseException:  # Ctrl-C, or a lost scheduler: the cases not run yet are cancelled
+        cluster.client.cancel([f for f in futures if not f.done()])
+        raise

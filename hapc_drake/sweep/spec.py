@@ -1,0 +1,409 @@
+"""The sweep file: a base scenario, a full-factorial grid and seeded random draws over dotted
+scenario paths, seeds and variants; expanded into cases, each resolved and validated as a
+scenario before anything is submitted, with errors that name the sweep file and the field."""
+
+import dataclasses as dc
+import functools
+import itertools
+import math
+import numbers
+import re
+import types
+import typing
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+
+from hapc_drake.config.data_files import resolve_sweep
+from hapc_drake.config.limits import MAX_SIMULATED_S
+from hapc_drake.config.scenario import (
+    VARIANTS,
+    LoadedScenario,
+    Scenario,
+    load_scenario,
+    validate_scenario,
+)
+from hapc_drake.config.subject import MuscleParams
+from hapc_drake.config.typed_yaml import Checker, ConfigError, check_ranges, load_typed, ranged
+
+MAX_CASES = 5000  # one sweep's cases are all resolved (and held) before any is submitted
+SEED_MAX = 2**31 - 1
+ANALYSES = ("findings", "personalise")  # what `hapc sweep` reports beyond the tables
+OVERRIDES = "true_muscle_overrides"
+# Scenario fields the sweep sets itself when given: a path may not set them a second way.
+SET_BY_SPEC = {"seed": "seeds", "duration_s": "duration_s"}
+_SEGMENT = re.compile(r"([A-Za-z_]\w*)((?:\[(?:0|[1-9]\d*)\])*)")
+
+
+@dc.dataclass
+class SweepRandom:
+    """`n` draws from numpy's generator seeded with `seed`, uniform in [low, high) per path."""
+
+    n: int = ranged(0, 0, 10_000, "draws")
+    seed: int = ranged(0, 0, SEED_MAX)
+    ranges: dict[str, list[float]] = dc.field(default_factory=dict)
+
+
+@dc.dataclass
+class SweepSpec:
+    """A sweep file: the base scenario (a bundled name, or a path tried beside the sweep file
+    first), an optional duration, and what varies from case to case."""
+
+    name: str = ""
+    description: str = ""
+    scenario: str = ""
+    analysis: str = ""
+    duration_s: float | None = ranged(None, 0.1, MAX_SIMULATED_S, "s")
+    seeds: list[int] = ranged([], 0, SEED_MAX)
+    variants: list[str] = dc.field(default_factory=list)
+    grid: dict[str, list[float]] = dc.field(default_factory=dict)
+    random: SweepRandom = dc.field(default_factory=SweepRandom)
+
+
+@dc.dataclass(frozen=True)
+class Case:
+    """One resolved case: its swept values (grid paths, then random paths), seed, variant."""
+
+    id: str
+    values: dict[str, float]
+    seed: int | None
+    variant: str | None
+    loaded: LoadedScenario
+
+
+@dc.dataclass(frozen=True)
+class LoadedSweep:
+    """A validated sweep: its spec and file, the base scenario (the sweep's duration applied),
+    the swept paths (grid, then random) and every case, in order."""
+
+    spec: SweepSpec
+    file: Path
+    base: LoadedScenario
+    paths: list[str]
+    cases: list[Case]
+
+    def base_value(self, path: str) -> float | None:
+        """The base scenario's value at `path` (an override absent from it: the subject's
+        muscle parameter), to find the default setting among the cases."""
+        current = _inspect(self.base.scenario, path)[1]
+        if current is None and path.startswith(f"{OVERRIDES}."):
+            channel, param = path.split(".")[1:]
+            return getattr(self.base.true_muscle(channel), param)
+        return current
+
+
+Leaf = Callable[[type, Any, str], Any]  # (int or float, the current value, its path) -> new
+
+
+def set_path(scenario: Scenario, path: str, value: float) -> Scenario:
+    """A copy of `scenario` with the numeric field at the dotted `path` (attributes, [index]es,
+    true_muscle_overrides.<channel>.<param>) set to `value`; ValueError says what is there."""
+    return _edit(scenario, path, lambda kind, _, where: _number(kind, value, where))
+
+
+def _inspect(scenario: Scenario, path: str) -> tuple[type, Any]:
+    """The kind (int or float) and current value of the numeric field at `path`."""
+    found: list[tuple[type, Any]] = []
+
+    def keep(kind: type, current: Any, _: str) -> Any:
+        found.append((kind, current))
+        return current
+
+    _edit(scenario, path, keep)
+    return found[0]
+
+
+def _edit(scenario: Scenario, path: str, leaf: Leaf) -> Scenario:
+    """The scenario rebuilt along `path` (nothing else copied, nothing mutated)."""
+    steps = _steps(path)
+    if steps[0] == OVERRIDES:
+        return _edit_override(scenario, steps, path, leaf)
+    return _at(scenario, Scenario, steps, "", leaf)
+
+
+def _steps(path: str) -> list[str | int]:
+    """`human.behaviours[0].cycles` -> ['human', 'behaviours', 0, 'cycles']."""
+    steps: list[str | int] = []
+    for segment in path.split("."):
+        match = _SEGMENT.fullmatch(segment)
+        if match is None:
+            raise ValueError(f"{path}: not a dotted path of field names and [index]es, e.g. "
+                             "controller.phi_e or human.behaviours[0].stiffness_scale")
+        steps.append(match[1])
+        steps += [int(i) for i in re.findall(r"\d+", match[2])]
+    return steps
+
+
+def _at(node: Any, hint: Any, steps: list[str | int], where: str, leaf: Leaf) -> Any:
+    """A copy of `node` (of type `hint`) with its numeric part at `steps` replaced by `leaf`."""
+    if not steps:
+        kind = _numeric(hint)
+        if kind is None:
+            raise ValueError(f"{where}: {_what(node, where)}, not a number; only int or float "
+                             "fields may be swept")
+        return leaf(kind, node, where)
+    step, rest = steps[0], steps[1:]
+    if isinstance(node, list) and isinstance(step, int):
+        if step >= len(node):
+            raise ValueError(f"{where}[{step}]: index out of range (the scenario has "
+                             f"{len(node)} {_noun(where)})")
+        items = list(node)
+        items[step] = _at(node[step], typing.get_args(hint)[0], rest, f"{where}[{step}]", leaf)
+        return items
+    if dc.is_dataclass(node) and isinstance(step, str):
+        here = f"{where}.{step}" if where else step
+        hints = _hints(type(node))
+        if step not in hints:
+            raise ValueError(f"{here}: unknown; fields here: {', '.join(hints)}")
+        return dc.replace(node, **{step: _at(getattr(node, step), hints[step], rest, here, leaf)})
+    shown = f"[{step}]" if isinstance(step, int) else f".{step}"
+    raise ValueError(f"{where}: {_what(node, where)}, so it has no {shown}")
+
+
+def _edit_override(scenario: Scenario, steps: list[str | int], path: str,
+                   leaf: Leaf) -> Scenario:
+    """true_muscle_overrides.<channel>.<param>: the entry is created if the scenario has none."""
+    params = [name for name, hint in _hints(MuscleParams).items() if hint is float]
+    if len(steps) != 3 or not all(isinstance(s, str) for s in steps):
+        raise ValueError(f"{path}: an override is swept as {OVERRIDES}.<channel>.<param>")
+    channel, param = steps[1], steps[2]
+    if channel not in scenario.channels:
+        raise ValueError(f"{OVERRIDES}.{channel}: not a channel of the scenario; its channels: "
+                         f"{', '.join(scenario.channels)}")
+    if param not in params:
+        raise ValueError(f"{path}: unknown; a muscle's numeric parameters: {', '.join(params)}")
+    overrides = {c: dict(p) for c, p in scenario.true_muscle_overrides.items()}
+    entry = overrides.setdefault(channel, {})
+    entry[param] = leaf(float, entry.get(param), path)
+    return dc.replace(scenario, true_muscle_overrides=overrides)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """The field types of a dataclass (cached: every case walks the same classes)."""
+    return typing.get_type_hints(cls)
+
+
+def _numeric(hint: Any) -> type | None:
+    """int or float for a field typed `int`, `float` or `float | None`; else None."""
+    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
+    args = [a for a in typing.get_args(hint) if a is not type(None)] if union else [hint]
+    return args[0] if len(args) == 1 and args[0] in (int, float) else None
+
+
+def _noun(where: str) -> str:
+    """The last field name of a path: what a list holds, for a message."""
+    return where.rsplit(".", 1)[-1]
+
+
+def _what(node: Any, where: str) -> str:
+    """What is at a path, for a message."""
+    if dc.is_dataclass(node):
+        return f"a section ({type(node).__name__}: {', '.join(_hints(type(node)))})"
+    if isinstance(node, list):
+        last = f" to [{len(node) - 1}]" if len(node) > 1 else ""
+        index = f" (index it: {where}[0]{last})" if node else ""
+        return f"a list of {len(node)} {_noun(where)}{index}"
+    if isinstance(node, dict):
+        return f"a mapping (only {OVERRIDES}.<channel>.<param> is swept by key)"
+    if isinstance(node, str):
+        return f"a string ({node!r})"
+    if isinstance(node, bool):
+        return f"true/false ({node})"
+    if node is None:
+        return "unset (None)"
+    return f"a number ({node})"
+
+
+def _number(kind: type, value: Any, where: str) -> float:
+    """`value` as the field's kind: finite, and whole for an int field."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ValueError(f"{where}: must be a finite number (got {value!r})")
+    if kind is int:
+        if not float(value).is_integer():
+            raise ValueError(f"{where}: a whole-number field (got {value!r})")
+        return int(value)
+    return float(value)
+
+
+def load_sweep(name_or_path: str) -> LoadedSweep:
+    """Resolve, read and validate a sweep, and expand and validate every case, before anything
+    runs; ConfigError names the sweep file and its field."""
+    file = resolve_sweep(name_or_path)
+    spec = load_typed(file, SweepSpec)
+    check = Checker(file)
+    check_ranges(spec, check)
+    check.require(bool(spec.name), "name", "a non-empty name (each case's scenario is named "
+                  "<name>-<case>)")
+    check.require(spec.analysis in ("", *ANALYSES), "analysis",
+                  f"one of {list(ANALYSES)}, or left out", spec.analysis)
+    for i, variant in enumerate(spec.variants):
+        check.require(variant in VARIANTS, f"variants[{i}]", f"one of {list(VARIANTS)}", variant)
+    _no_repeats(check, "seeds", spec.seeds)
+    _no_repeats(check, "variants", spec.variants)
+    base = _load_base(spec, file)
+    grid = {path: _grid_values(spec, base.scenario, path, file) for path in spec.grid}
+    _check_random(spec, base.scenario, file)
+    count = (math.prod(len(v) for v in grid.values()) * max(spec.random.n, 1)
+             * max(len(spec.seeds), 1) * max(len(spec.variants), 1))
+    if count > MAX_CASES:
+        sizes = [f"grid {' × '.join(str(len(v)) for v in grid.values())}" if grid else "",
+                 f"random.n {spec.random.n}" if spec.random.n else "",
+                 f"seeds {len(spec.seeds)}" if spec.seeds else "",
+                 f"variants {len(spec.variants)}" if spec.variants else ""]
+        raise ConfigError(file, "<top>", f"{count} cases ({', '.join(s for s in sizes if s)}); "
+                          f"at most {MAX_CASES} in one sweep: thin the grid or split the sweep")
+    cases = _expand(spec, file, base, grid)
+    return LoadedSweep(spec, file, base, [*spec.grid, *spec.random.ranges], cases)
+
+
+def _no_repeats(check: Checker, field: str, values: list) -> None:
+    """Each item of a list different from those before it (a repeat would repeat cases)."""
+    for i, value in enumerate(values):
+        first = values.index(value)
+        check.require(first == i, f"{field}[{i}]", f"not a repeat of {field}[{first}]", value)
+
+
+def _load_base(spec: SweepSpec, file: Path) -> LoadedScenario:
+    """The base scenario (a path tried beside the sweep file first), the sweep's duration
+    applied; its errors are the sweep's `scenario` field's."""
+    Checker(file).require(bool(spec.scenario), "scenario",
+                          "a bundled scenario name or a path to a scenario file")
+    given = Path(spec.scenario)
+    beside = file.parent / given
+    where = str(beside) if not given.is_absolute() and beside.is_file() else spec.scenario
+    try:
+        base = load_scenario(where)
+    except (ConfigError, FileNotFoundError) as err:
+        raise ConfigError(file, "scenario", str(err)) from err
+    if spec.duration_s is None:
+        return base
+    return dc.replace(base, scenario=dc.replace(base.scenario, duration_s=spec.duration_s))
+
+
+def _check_path(spec: SweepSpec, base: Scenario, path: str, field: str, file: Path) -> type:
+    """The kind (int or float) of the swept field at `path`, which the spec sets no other way."""
+    try:
+        kind = _inspect(base, path)[0]
+    except ValueError as err:
+        raise ConfigError(file, field, str(err)) from err
+    given = SET_BY_SPEC.get(path)
+    if given is not None and getattr(spec, given) not in (None, []):
+        raise ConfigError(file, field, f"also set by the sweep's `{given}`: set it one way")
+    return kind
+
+
+def _grid_values(spec: SweepSpec, base: Scenario, path: str, file: Path) -> list[float]:
+    """A grid path's values as its field's kind: at least one, whole for an int field, no
+    repeats."""
+    field = f"grid.{path}"
+    kind = _check_path(spec, base, path, field, file)
+    values = spec.grid[path]
+    Checker(file).require(bool(values), field, "a non-empty list of values")
+    converted = []
+    for i, value in enumerate(values):
+        try:
+            converted.append(_number(kind, value, path))
+        except ValueError as err:
+            raise ConfigError(file, f"{field}[{i}]", str(err)) from err
+    _no_repeats(Checker(file), field, converted)
+    return converted
+
+
+def _check_random(spec: SweepSpec, base: Scenario, file: Path) -> None:
+    """Random ranges on float fields not in the grid, each [low, high] with low < high, and
+    draws to make exactly when there are ranges to draw in."""
+    r, check = spec.random, Checker(file)
+    check.require(r.n == 0 or bool(r.ranges), "random.ranges",
+                  f"at least one path to draw when random.n is {r.n}")
+    check.require(r.n > 0 or not r.ranges, "random.n",
+                  "at least 1 when random.ranges is given", r.n)
+    for path, bounds in r.ranges.items():
+        field = f"random.ranges.{path}"
+        if path in spec.grid:
+            raise ConfigError(file, field, f"also in grid (grid.{path}): sweep a path one way")
+        kind = _check_path(spec, base, path, field, file)
+        check.require(kind is float, field, "a path to a float field (random draws are not "
+                      "whole numbers: sweep this one with grid)")
+        check.require(len(bounds) == 2 and bounds[0] < bounds[1], field,
+                      "[low, high] with low < high", bounds)
+
+
+def _draws(r: SweepRandom) -> list[list[float]]:
+    """The random draws, one list per draw (a value per path in spec order); [[]] if none."""
+    if r.n == 0:
+        return [[]]
+    lows, highs = zip(*r.ranges.values(), strict=True)
+    return np.random.default_rng(r.seed).uniform(lows, highs, size=(r.n, len(lows))).tolist()
+
+
+def _expand(spec: SweepSpec, file: Path, base: LoadedScenario,
+            grid: dict[str, list[float]]) -> list[Case]:
+    """Every case: the grid's full factorial (the last path fastest) × the random draws ×
+    seeds × variants (the fastest), each resolved and validated."""
+    cases = []
+    points = itertools.product(
+        itertools.product(*(list(enumerate(v)) for v in grid.values())),
+        list(enumerate(_draws(spec.random))),
+        list(enumerate(spec.seeds)) or [(None, None)],
+        list(enumerate(spec.variants)) or [(None, None)])
+    for number, (point, (_, draw), (i_seed, seed), (i_variant, variant)) in enumerate(points, 1):
+        values = dict(zip(grid, (v for _, v in point), strict=True))
+        values.update(zip(spec.random.ranges, draw, strict=True))
+        origins = {path: f"grid.{path}[{i}]" for path, (i, _) in zip(grid, point, strict=True)}
+        origins.update({path: f"random.ranges.{path}" for path in spec.random.ranges})
+        if seed is not None:
+            origins["seed"] = f"seeds[{i_seed}]"
+        if variant is not None:
+            origins["controller.variant"] = f"variants[{i_variant}]"
+        case = Case(f"c{number:04d}", values, seed, variant,
+                    _case_scenario(spec, base, f"c{number:04d}", values, seed, variant))
+        _validate_case(case, file, origins)
+        cases.append(case)
+    return cases
+
+
+def _case_scenario(spec: SweepSpec, base: LoadedScenario, case_id: str,
+                   values: dict[str, float], seed: int | None,
+                   variant: str | None) -> LoadedScenario:
+    """The base scenario with the case's values, seed and variant, named <sweep>-<case>."""
+    scenario = base.scenario
+    for path, value in values.items():
+        scenario = set_path(scenario, path, value)
+    if seed is not None:
+        scenario = dc.replace(scenario, seed=seed)
+    if variant is not None:
+        scenario = dc.replace(scenario, controller=dc.replace(scenario.controller,
+                                                              variant=variant))
+    scenario = dc.replace(scenario, name=f"{spec.name}-{case_id}")
+    return dc.replace(base, scenario=scenario)
+
+
+def _validate_case(case: Case, file: Path, origins: dict[str, str]) -> None:
+    """The case's scenario checked as `load_scenario` and a simulation check it; a failure is
+    the sweep field that set the failing scenario field (else the case's first)."""
+    loaded = case.loaded
+    try:
+        validate_scenario(loaded.scenario, loaded.subject, loaded.scenario_file)
+        for channel in loaded.scenario.true_muscle_overrides:
+            loaded.true_muscle(channel)
+        loaded.check_simulated_duration()
+    except ConfigError as err:
+        field = origins.get(err.field, next(iter(origins.values()), "scenario"))
+        shown = [f"{path} = {value}" for path, value in case.values.items()]
+        shown += [f"seed = {case.seed}"] if case.seed is not None else []
+        shown += [f"variant = {case.variant}"] if case.variant is not None else []
+        what = ", ".join(shown) or "the base scenario"
+        raise ConfigError(file, field, f"case {case.id} ({what}) is not a valid scenario: "
+                          f"{err}") from err
+
+
+def resolved_spec_yaml(sweep: LoadedSweep) -> str:
+    """The spec with every default filled in (DIR/sweep.yaml, which a resumed run compares);
+    pydrake sorts mapping keys, so a first line keeps the paths' order, which sets the ids."""
+    order = ", ".join(sweep.paths) or "none"
+    return (f"# {len(sweep.cases)} cases; swept paths in case order (grid, the last fastest, "
+            f"then random): {order}\n" + yaml_dump_typed(sweep.spec))

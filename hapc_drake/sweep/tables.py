@@ -1,0 +1,65 @@
+"""cases.csv: one row per case — its swept values, seed and variant, then the metrics under the
+names summary.json uses (whole run overall, per behaviour, per joint, per muscle), and its
+status — so a sweep's results are one table to read, plot or load into pandas."""
+
+import csv
+from pathlib import Path
+
+OVERALL = ("rms_tracking_error_deg", "rms_exo_torque_nm", "rms_stimulation_us", "mean_fatigue",
+           "mean_true_fatigue", "rms_fitness_error")
+PER_JOINT = ("rms_tracking_error_deg", "rms_exo_torque_nm")
+PER_MUSCLE = ("rms_stimulation_us", "mean_fatigue")
+
+
+def metric_columns(summary: dict) -> list[str]:
+    """The metric column names of a case, from one summary (every case of a sweep has the
+    same behaviours, joints and channels)."""
+    whole = summary["whole_run"]
+    columns = [m for m in OVERALL if m in whole["overall"]]
+    for behaviour, block in summary["behaviours"].items():
+        if block is not None:
+            columns += [f"{behaviour}.{m}" for m in OVERALL if m in block["overall"]]
+    for metric in PER_JOINT:
+        columns += [f"{joint}.{metric}" for joint in whole[metric]]
+    for metric in PER_MUSCLE:
+        columns += [f"{muscle}.{metric}" for muscle in whole[metric]]
+    return columns
+
+
+def metric_values(summary: dict) -> dict[str, float]:
+    """A case's metrics by column name (see `metric_columns`)."""
+    whole = summary["whole_run"]
+    values = {m: whole["overall"][m] for m in OVERALL if m in whole["overall"]}
+    for behaviour, block in summary["behaviours"].items():
+        if block is not None:
+            values.update({f"{behaviour}.{m}": block["overall"][m] for m in OVERALL
+                           if m in block["overall"]})
+    for metric in PER_JOINT + PER_MUSCLE:
+        values.update({f"{name}.{metric}": v for name, v in whole[metric].items()})
+    return values
+
+
+def write_cases_csv(path: Path, paths: list[str], rows: list[dict]) -> None:
+    """cases.csv from rows holding `case`, each swept path, `seed`, `variant`, the metrics (for
+    the cases that ran), `status` and `error`; written whole to a temporary file, then moved."""
+    metrics: list[str] = []
+    for row in rows:
+        for name in row.get("metrics", {}):
+            if name not in metrics:
+                metrics.append(name)
+    header = ["case", *paths, "seed", "variant", *metrics, "status", "error"]
+    partial = path.with_name(path.name + ".partial")
+    with partial.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        for row in rows:
+            values = row.get("metrics", {})
+            writer.writerow([row["case"], *(row["values"][p] for p in paths),
+                             "" if row["seed"] is None else row["seed"],
+                             row["variant"] or "", *(_cell(values.get(m)) for m in metrics),
+                             row["status"], row.get("error", "")])
+    partial.replace(path)
+
+
+def _cell(value: float | None) -> str:
+    return "" if value is None else f"{value:.6g}"
