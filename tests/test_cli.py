@@ -15,7 +15,8 @@ from hapc_drake.config.scenario import load_scenario
 
 BUNDLED_SCENARIO = scenarios_dir() / "high_low_error.yaml"
 SHORT = ["--duration", "0.3", "--quiet"]
-TABLES = ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml"]
+TABLES = ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
+          "motion.mot", "controls.sto"]
 FIGURES = ["fig3_adaptation.png", "path.png", "joints.png"]
 TICKS_HEADER_START = "time,q_right_hip,q_ref_right_hip,err_right_hip,exo_torque_right_hip"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -291,8 +292,8 @@ def test_simulate_writes_the_results_folder(tmp_path, capsys):
     assert "simulated 0.3 s in " in stdout
     assert f"results: {out.resolve()}" in stdout
     listed = listed_files(stdout)
-    assert listed[:5] == TABLES
-    assert sorted(listed[5:]) == sorted(FIGURES)
+    assert listed[:len(TABLES)] == TABLES
+    assert sorted(listed[len(TABLES):]) == sorted(FIGURES)
     for name in listed:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     for name in FIGURES:

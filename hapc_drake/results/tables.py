@@ -3,7 +3,6 @@ and write the results folder. Degrees at this edge; the logs are SI."""
 
 import csv
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,38 +15,13 @@ from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.config.subject import channel_group, channel_side
 from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, PHASES, joint_phase_entry
+from hapc_drake.results.opensim_files import write_opensim_files
 from hapc_drake.results.run_log import RunLog
+from hapc_drake.results.ticks import Ticks
 from hapc_drake.sim.fes_muscles import true_state_layout
 from hapc_drake.sim.human import HUMAN_STATE
 
 JOINT_KINDS = ("hip", "knee")
-
-
-@dataclass
-class Ticks:
-    """Per-controller-tick signals. Loggers publish after each tick's update, so row k of a
-    logged state is what the agents computed at tick t_k; the first logged row (the state
-    before any tick) is dropped. Joint angles are the ones the controller saw (q_ref − ε)."""
-
-    time: np.ndarray  # s
-    q: np.ndarray  # rad (ticks × 4)
-    q_ref: np.ndarray
-    err: np.ndarray
-    exo_torque: np.ndarray  # N·m commanded
-    pulse_width: np.ndarray  # µs commanded (ticks × k)
-    activation: np.ndarray  # controller estimate
-    fitness: np.ndarray  # controller estimate μ
-    true_fitness: np.ndarray  # simulated subject's μ
-    gamma: np.ndarray  # (ticks × 2 × k) [stance, swing]
-    stiffness: np.ndarray  # (ticks × 8) [stance × 4 joints, swing × 4 joints]
-    rms_exo: np.ndarray  # (ticks × 8) last closed cycle
-    rms_fes: np.ndarray  # (ticks × 8)
-    r_fesb: np.ndarray  # rad
-    phase: np.ndarray  # (ticks × 2) 0 stance, 1 swing
-    cycle: np.ndarray  # (ticks × 2) completed cycles
-    complete: np.ndarray  # (ticks × 2 phases × 2 legs) 1 if that phase of the last cycle was
-    # complete (taught the ILC)
-    behaviour: np.ndarray  # human behaviour index per tick
 
 
 def ticks_from_signals(time: np.ndarray, s: dict[str, np.ndarray], k: int) -> Ticks:
@@ -233,8 +207,9 @@ def _write_csv(path: Path, header: list[str], rows) -> None:
 
 
 def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
-    """Write ticks.csv, cycles.csv, summary.json, scenario.yaml (+ subject.yaml); return the
-    summary. `out` must exist and be empty (the CLI guarantees it)."""
+    """Write ticks.csv, cycles.csv, summary.json, motion.mot and controls.sto (OpenSim),
+    scenario.yaml (+ subject.yaml); return the summary. `out` must exist and be empty (the CLI
+    guarantees it)."""
     channels = loaded.scenario.channels
     ticks = align(log, len(channels))
     header, columns = tick_table(ticks, channels)
@@ -244,6 +219,7 @@ def write_results(out: Path, loaded: LoadedScenario, log: RunLog) -> dict:
     _write_csv(out / "cycles.csv", header, rows)
     result = summary(ticks, loaded, log.wall_s)
     (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_opensim_files(out, ticks, loaded)
     write_inputs(out, loaded, "hapc simulate")
     return result
 

@@ -164,6 +164,7 @@ def read_session_ticks(folder: Path, channels: list[str]) -> Ticks:
 
 def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict) -> dict:
     """summary.json and the figures of a session, made from its folder's ticks.csv."""
+    from hapc_drake.results.opensim_files import write_opensim_files
     from hapc_drake.results.plots import write_figures
 
     channels = list(loaded.scenario.channels)
@@ -184,4 +185,5 @@ def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if len(t.time) >= 2:
         write_figures(folder, t, loaded)
+        write_opensim_files(folder, t, loaded)  # the joints the exo measured, as a motion
     return summary

@@ -57,7 +57,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"µs, mean fatigue {o['mean_fatigue']:.4f}")
     print(f"results: {out.resolve()}")
     for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
-              *[p.name for p in figures]]:
+              "motion.mot", "controls.sto", *[p.name for p in figures]]:
         print(f"  {f}")
     return 0
 
