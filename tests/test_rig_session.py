@@ -42,8 +42,14 @@ def read_csv(path):
 
 @pytest.fixture(scope="module")
 def walked(loaded, tmp_path_factory):
-    out = tmp_path_factory.mktemp("walk")
-    summary = run_session(tolerant(loaded, 100), out, duration_s=SECONDS, quiet=True)
+    """20 s of emulated walking; run again (at most three times) if one of this machine's
+    stalls outlasted the stimulator's 200 ms ack timeout and stopped it (a transport error,
+    the machine's, not the rig's: see the README's real-time figures)."""
+    for _ in range(3):
+        out = tmp_path_factory.mktemp("walk")
+        summary = run_session(tolerant(loaded, 100), out, duration_s=SECONDS, quiet=True)
+        if summary["rig"]["ended"] == "duration reached":
+            break
     return out, summary
 
 

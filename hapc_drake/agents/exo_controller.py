@@ -8,8 +8,7 @@ from hapc_drake.agents.gait_fsm import GAIT
 from hapc_drake.agents.ilc_memory import (
     ACCUMULATOR_INDEX,
     accumulate,
-    close_cycles,
-    legs_that_ended,
+    close_ended_cycles,
 )
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.laws.exo_law import critical_damping_coefficient, exo_torques
@@ -76,15 +75,11 @@ class ExoController(LeafSystem):
         tel = discrete_state.get_mutable_value(self._tel)
         mem = discrete_state.get_mutable_value(self._memory)
         K, sum_sq, count = tel[T.stiffness], mem[M.sum_sq], mem[M.count]
-        cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
-        ended = legs_that_ended(cycles, seen)
-        if ended[0] or ended[1]:
-            rms, closed, learn = close_cycles(sum_sq, count, ended, gait[GAIT.complete],
-                                              self._normaliser)
-            tel[T.rms][closed] = rms[closed]
-            if self._adaptive:
-                K[learn] = update_stiffness(K[learn], rms[learn], self._phi, self._K0)
-            seen[:] = cycles
+        cycle = close_ended_cycles(gait[GAIT.cycle], mem[M.cycles_seen], sum_sq, count,
+                                   gait[GAIT.complete], self._normaliser, tel[T.rms])
+        if cycle is not None and self._adaptive:
+            rms, learn = cycle
+            K[learn] = update_stiffness(K[learn], rms[learn], self._phi, self._K0)
         phase = gait[GAIT.phase]
         exo_tick(self._tracking.Eval(context)[TRACKING.err], int(phase[0]), int(phase[1]),
                  self._r_fesb.Eval(context)[0], self._r_db, self._fes_joints, self._c_cr,

@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.gait_fsm import GAIT
-from hapc_drake.agents.ilc_memory import accumulate, close_cycles, legs_that_ended
+from hapc_drake.agents.ilc_memory import accumulate, close_ended_cycles
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.laws.dead_zone import dead_zone_all
@@ -75,14 +75,9 @@ class FesController(LeafSystem):
         self.DeclareStateOutputPort("telemetry", self._tel)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
-    def _learn(self, gamma: np.ndarray, rms_tel: np.ndarray, sum_sq: np.ndarray,
-               count: np.ndarray, ended: list[bool], complete: np.ndarray) -> None:
-        """Cycle end: γ ← φγ + (1 − φ)·rms per muscle and complete phase, for the legs that
-        ended."""
-        rms, closed, learn = close_cycles(sum_sq, count, ended, complete, self._normaliser)
-        rms_tel[closed] = rms[closed]
-        if not self._adaptive:
-            return
+    def _learn(self, gamma: np.ndarray, rms: np.ndarray, learn: np.ndarray) -> None:
+        """Cycle end: γ ← φγ + (1 − φ)·rms per muscle, for the (phase, joint) entries to
+        learn from (complete phases of the legs that ended)."""
         by_phase = gamma.reshape(len(self._muscle_entry), self._k)  # views: [stance, swing]
         for g, entry in zip(by_phase, self._muscle_entry, strict=True):
             rows = learn[entry]
@@ -97,11 +92,10 @@ class FesController(LeafSystem):
         tel = discrete_state.get_mutable_value(self._tel)
         mem = discrete_state.get_mutable_value(self._memory)
         gamma, sum_sq, count = tel[T.gamma], mem[M.sum_sq], mem[M.count]
-        cycles, seen = gait[GAIT.cycle], mem[M.cycles_seen]
-        ended = legs_that_ended(cycles, seen)
-        if ended[0] or ended[1]:
-            self._learn(gamma, tel[T.rms], sum_sq, count, ended, gait[GAIT.complete])
-            seen[:] = cycles
+        cycle = close_ended_cycles(gait[GAIT.cycle], mem[M.cycles_seen], sum_sq, count,
+                                   gait[GAIT.complete], self._normaliser, tel[T.rms])
+        if cycle is not None and self._adaptive:
+            self._learn(gamma, *cycle)
         phase = gait[GAIT.phase]
         fes_tick(self._tracking.Eval(context)[TRACKING.err], int(phase[0]), int(phase[1]),
                  self._r_db, self._enabled, b.joint, b.direction, self._gamma_index, self._K_f,

@@ -54,3 +54,20 @@ def close_cycles(sum_sq: np.ndarray, count: np.ndarray, ended: list[bool],
     sum_sq[closed] = 0.0
     count[closed] = 0.0
     return rms, closed, learn
+
+
+def close_ended_cycles(cycles: np.ndarray, seen: np.ndarray, sum_sq: np.ndarray,
+                       count: np.ndarray, complete: np.ndarray, normaliser: float,
+                       rms_tel: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The cycle-end step both ILC controllers share: if the gait FSM counted a cycle end
+    since `seen`, close those legs' cycles (`close_cycles`), report their RMS in `rms_tel`
+    and remember the counts; returns (rms, entries to learn from), or None if no cycle
+    ended."""
+    if cycles[0] <= seen[0] and cycles[1] <= seen[1]:  # every tick: keep it to two compares
+        return None
+    ended = legs_that_ended(cycles, seen)
+    rms, closed, learn = close_cycles(sum_sq, count, ended, complete, normaliser)
+    rms_tel[closed] = rms[closed]
+    seen[:] = cycles
+    return rms, learn
+

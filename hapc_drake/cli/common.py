@@ -23,27 +23,49 @@ class CommandError(RuntimeError):
     """Something the command needs is not there (a device, a port); said in one line."""
 
 
-def progress_bar(stream: TextIO) -> Callable[[float, float], None]:
-    """A progress callback: one redrawn line on a terminal; elsewhere (a pipe, a log file,
-    where `\\r` updates pile up into one huge line) a plain line every 10 %."""
-    if not stream.isatty():
-        next_tenth = [1]
+class ProgressLine:
+    """Progress on `stream`, the one policy of every command: one redrawn line on a terminal;
+    elsewhere (a pipe, a log file, where `\r` updates pile up into one huge line) a plain
+    line each 10 % of the work; nothing when quiet."""
 
-        def log(fraction: float, elapsed: float) -> None:
-            if fraction * 10 >= next_tenth[0] - 1e-9:
-                next_tenth[0] = int(fraction * 10 + 1e-9) + 1
-                stream.write(f"  simulating {100 * fraction:3.0f}% {elapsed:6.1f} s\n")
-                stream.flush()
-        return log
+    def __init__(self, stream: TextIO, quiet: bool = False) -> None:
+        """Write to `stream` (a terminal or not)."""
+        self.stream, self.quiet, self.terminal = stream, quiet, stream.isatty()
+        self._next_tenth = 1  # off a terminal: the next tenth of the work to report
+        self._drawn = False  # on a terminal: a line is drawn and not yet ended
+
+    def show(self, fraction: float, text: str) -> None:
+        """Report `text` with `fraction` of the work done (the line ends at 1)."""
+        if self.quiet:
+            return
+        if self.terminal:
+            self.stream.write(f"\r  {text}")
+            self._drawn = True
+            if fraction >= 1.0:
+                self.end()
+        elif fraction * 10 >= self._next_tenth - 1e-9:
+            self._next_tenth = int(fraction * 10 + 1e-9) + 1
+            self.stream.write(f"  {text}\n")
+        self.stream.flush()
+
+    def end(self) -> None:
+        """End a redrawn line, so what follows starts on its own."""
+        if self._drawn:
+            self.stream.write("\n")
+            self._drawn = False
+
+
+def progress_bar(stream: TextIO) -> Callable[[float, float], None]:
+    """A simulation's progress callback (fraction done, elapsed s) on a `ProgressLine`."""
+    line = ProgressLine(stream)
 
     def show(fraction: float, elapsed: float) -> None:
-        width = 30
-        done = int(width * fraction)
-        stream.write(f"\r  simulating [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%"
-                     f" {elapsed:5.1f} s")
-        if fraction >= 1.0:
-            stream.write("\n")
-        stream.flush()
+        if line.terminal:
+            done = int(30 * fraction)
+            line.show(fraction, f"simulating [{'#' * done}{'.' * (30 - done)}] "
+                      f"{100 * fraction:5.1f}% {elapsed:5.1f} s")
+        else:
+            line.show(fraction, f"simulating {100 * fraction:3.0f}% {elapsed:6.1f} s")
     return show
 
 

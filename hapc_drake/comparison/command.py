@@ -10,6 +10,7 @@ from typing import TextIO
 
 from hapc_drake.cli.common import (
     INCOMPLETE,
+    ProgressLine,
     UsageError,
     claim_out,
     mark_complete,
@@ -39,40 +40,25 @@ def _interrupt_on_signals(received: list[int]) -> Iterator[None]:
             signal.signal(s, handler)
 
 
-class _ProgressLine:
-    """The variants' progress on stderr: one redrawn line on a terminal; elsewhere (a pipe, a
-    log file, where `\\r` updates pile up into one huge line) a plain line every 10 % of the
-    whole run; nothing when quiet."""
+class _VariantsProgress:
+    """The variants' fractions done on a `ProgressLine` (of the whole run: their mean)."""
 
     def __init__(self, stream: TextIO, quiet: bool) -> None:
         """Write to `stream`, timing from now."""
-        self.stream, self.quiet, self.terminal = stream, quiet, stream.isatty()
+        self.line = ProgressLine(stream, quiet)
         self.started = time.perf_counter()
-        self.next_tenth = 1  # off a terminal: the next tenth of the whole run to report
-        self.drawn = False  # on a terminal: a line is drawn and not yet ended
 
     def show(self, done: dict[str, float]) -> None:
         """Report the fraction done of each variant."""
-        if self.quiet:
-            return
         elapsed = time.perf_counter() - self.started
-        line = " | ".join(f"{v} {100 * f:3.0f}%" for v, f in done.items())
-        if self.terminal:
-            self.stream.write(f"\r  {line}  {elapsed:5.1f} s")
-            self.drawn = True
-        else:
-            whole = sum(done.values()) / len(done)
-            if whole * 10 < self.next_tenth - 1e-9:
-                return
-            self.next_tenth = int(whole * 10 + 1e-9) + 1
-            self.stream.write(f"  {100 * whole:3.0f}%: {line}  {elapsed:.1f} s\n")
-        self.stream.flush()
+        each = " | ".join(f"{v} {100 * f:3.0f}%" for v, f in done.items())
+        whole = sum(done.values()) / len(done)
+        self.line.show(whole, f"{each}  {elapsed:5.1f} s" if self.line.terminal
+                       else f"{100 * whole:3.0f}%: {each}  {elapsed:.1f} s")
 
     def end(self) -> None:
         """End the redrawn line, so what follows starts on its own."""
-        if self.drawn:
-            self.stream.write("\n")
-            self.drawn = False
+        self.line.end()
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -133,7 +119,7 @@ def _compare(args: argparse.Namespace, received: list[int]) -> int:
     print(f"comparing {', '.join(s.variants)} on scenario {s.name} ({loaded.scenario_file}) "
           f"with {jobs} worker(s) ({asked}; {len(s.variants)} variants, {usable_cpus()} CPUs)",
           flush=True)
-    progress = _ProgressLine(sys.stderr, args.quiet)
+    progress = _VariantsProgress(sys.stderr, args.quiet)
     try:
         summaries = run_variants(
             str(loaded.scenario_file), s.variants, out, jobs, progress.show,

@@ -75,7 +75,7 @@ def validate_muscle(m: MuscleParams, check: Checker) -> None:
 def validate_subject(subject: Subject, file: Path | str) -> Subject:
     """Range checks of the whole subject; returns it unchanged when valid."""
     check = Checker(file)
-    check_ranges(subject, check)
+    check_ranges(subject, check)  # the anthropometrics; each muscle below
     for channel, muscle in subject.muscles.items():
         check.require(
             "_" in channel and channel.rsplit("_", 1)[1] in SIDES,

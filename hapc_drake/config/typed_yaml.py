@@ -39,7 +39,8 @@ def ranged(default: Any, low: float, high: float, unit: str = "", *, low_open: b
 
 def check_ranges(obj: Any, check: Checker) -> None:
     """Every ranged field of the dataclass `obj` (and of the dataclasses inside it, in lists
-    and mappings too) inside its range; raises ConfigError naming the first that is not."""
+    too) inside its range; raises ConfigError naming the first that is not. Mappings of
+    dataclasses (a subject's muscles) are checked entry by entry by their own validator."""
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         bound = f.metadata.get("range")
@@ -55,10 +56,6 @@ def check_ranges(obj: Any, check: Checker) -> None:
             for i, item in enumerate(value):
                 if dataclasses.is_dataclass(item):
                     check_ranges(item, check.at(f"{f.name}[{i}]"))
-        elif isinstance(value, dict):
-            for key, item in value.items():
-                if dataclasses.is_dataclass(item):
-                    check_ranges(item, check.at(f"{f.name}.{key}"))
 
 
 def unranged_numbers(cls: type, prefix: str = "") -> list[str]:

@@ -13,6 +13,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import make_controller
+from hapc_drake.ports import JOINT_NAMES
 from hapc_drake.results.run_log import RunLog
 from hapc_drake.sim.errors import SimulationDivergedError
 from hapc_drake.sim.station import make_sim_station, start_on_intention
@@ -27,8 +28,6 @@ def check_joints(q: np.ndarray, t: float, scenario_file: object) -> None:
     """Raise SimulationDivergedError if a joint angle (rad) is not finite or beyond DIVERGED_RAD."""
     if np.all(np.isfinite(q)) and np.max(np.abs(q)) <= DIVERGED_RAD:
         return
-    from hapc_drake.ports import JOINT_NAMES
-
     worst = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
     raise SimulationDivergedError(
         f"{scenario_file}: the simulation diverged at t = {t:.2f} s ({JOINT_NAMES[worst]} at "

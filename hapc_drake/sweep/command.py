@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from hapc_drake.cli.common import (
+    ProgressLine,
     UsageError,
     claim_out,
     mark_complete,
@@ -18,31 +19,21 @@ from hapc_drake.cli.numbers import number
 
 
 class SweepProgress:
-    """Cases done and failed with an ETA: one redrawn line on a terminal, else a plain line
-    every 10 % (nothing with `quiet`)."""
+    """Cases done and failed with an ETA, on a `ProgressLine`."""
 
     def __init__(self, total: int, quiet: bool, stream=sys.stderr):
-        self.total, self.quiet, self.stream = total, quiet, stream
+        self.total, self.line = total, ProgressLine(stream, quiet)
         self.done = self.failed = 0
         self.started = time.perf_counter()
-        self._next_tenth = 1
 
     def update(self, ok: bool) -> None:
         """One more case finished (ok or failed)."""
         self.done += 1
         self.failed += 0 if ok else 1
-        if self.quiet or self.total == 0:
-            return
         elapsed = time.perf_counter() - self.started
         eta = elapsed / self.done * (self.total - self.done)
-        line = (f"cases {self.done}/{self.total} done, {self.failed} failed, "
-                f"{elapsed:5.0f} s, ETA {eta:4.0f} s")
-        if self.stream.isatty():
-            self.stream.write(f"\r  {line}" + ("\n" if self.done == self.total else ""))
-        elif self.done * 10 >= self._next_tenth * self.total:
-            self._next_tenth = self.done * 10 // self.total + 1
-            self.stream.write(f"  {line}\n")
-        self.stream.flush()
+        self.line.show(self.done / self.total, f"cases {self.done}/{self.total} done, "
+                       f"{self.failed} failed, {elapsed:5.0f} s, ETA {eta:4.0f} s")
 
 
 def report_analysis(out: Path, sweep, rows: list[dict]) -> list[Path]:
