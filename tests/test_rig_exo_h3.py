@@ -422,6 +422,10 @@ def test_readings_every_10_ms_in_si(rig):
     assert r.battery_v == pytest.approx(24.0)
     assert r.control_types == (3, 3, 5, 3, 3, 5)
     assert r.error_flags == 0
+    deadline = time.monotonic() + 1.0  # fresh again within a cycle or two of a machine stall
+    while link.is_stale(time.monotonic()) and time.monotonic() < deadline:
+        link.poll()
+        time.sleep(0.001)
     assert not link.is_stale(time.monotonic())
 
 

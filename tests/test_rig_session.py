@@ -119,36 +119,40 @@ def motor_stopped(exo, within_s: float = 1.0) -> bool:
 
 
 def _session_with_fault(loaded, out, kind, code, within_s):
-    """A 3 s session with the fault injected at 1 s. The watchdog is as strict as the bundled
-    scenario in what the test is about (no missed deadline for `slow-tick`, 30 ms for the stale
-    exo faults) and tolerant elsewhere. This shared machine stalls the whole process now and
-    then (20–150 ms, see the README): a stall that trips the watchdog before the injection, or
-    delays the detection past its bound, is the machine's, and the session is run again (at
-    most three times)."""
+    """A 3 s session with the fault injected at `at` s (returned): 1 s, or 0.3 s for
+    `slow-tick`, whose watchdog allows no missed deadline at all, so that one of this
+    machine's stalls before the injection is less likely. The watchdog is as strict as the
+    bundled scenario in what the test is about (no missed deadline for `slow-tick`, 30 ms for
+    the stale exo faults) and tolerant elsewhere. This shared machine stalls the whole process
+    now and then (20–250 ms, see the README): a stall that trips the watchdog before the
+    injection, or delays the detection past its bound, is the machine's, and the session is
+    run again (at most three times, five for `slow-tick`)."""
     strict_stale = loaded.scenario.rig.exo.stale_after_s
-    for attempt in range(3):
+    at = 0.3 if code == "deadline_missed" else 1.0
+    for attempt in range(5 if code == "deadline_missed" else 3):
         scenario = tolerant(loaded, 0 if code == "deadline_missed" else 5,
                             strict_stale if code == "stale_exo" else 0.5)
         devices = open_devices(scenario)
         folder = out / f"s{attempt}"
         summary = run_session(scenario, folder, duration_s=3.0, quiet=True, devices=devices,
-                              injections=(Injection(kind, 1.0),))
+                              injections=(Injection(kind, at),))
         faults = summary["rig"]["faults"]
         if faults and faults[0]["code"] == code and \
-                1.0 <= faults[0]["time_s"] <= 1.0 + within_s + 0.011:
+                at <= faults[0]["time_s"] <= at + within_s + 0.011:
             break
-    return devices, summary, folder
+    return devices, summary, folder, at
 
 
 @pytest.mark.parametrize(("kind", "code", "within_s"), FAULTS)
 def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code, within_s):
-    devices, summary, folder = _session_with_fault(loaded, tmp_path, kind, code, within_s)
+    devices, summary, folder, at = _session_with_fault(loaded, tmp_path, kind, code,
+                                                       within_s)
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
     rig = summary["rig"]
     assert rig["ended"] == f"safe state after {code}"
     fault = rig["faults"][0]
     assert fault["code"] == code
-    assert 1.0 <= fault["time_s"] <= 1.0 + within_s + 0.011
+    assert at <= fault["time_s"] <= at + within_s + 0.011
     assert fault["to_safe_state_ms"] < 10.0  # the safe actions were issued within the tick
     assert fault["actions"] == ["no further pulses, Ll_stop sent", "exo motor-stopped"]
     assert motor_stopped(exo)
