@@ -35,5 +35,7 @@ human:
         - {joint: hip, phase: 0.90, width: 0.15, amplitude_deg: -1.5}
       stiffness_scale: 1.0
       feedforward_scale: 1.0
-plant:
-  time_step_s: 0.01  # one SAP step per controller tick (see README: accuracy vs speed)
+plant:  # continuous, one RK2 step per controller tick: within 2 % of the converged
+  time_step_s: 0.0  # reference (README: accuracy and speed)
+  integrator: runge_kutta2
+  max_step_s: 0.01

@@ -49,8 +49,10 @@ human:
         - {joint: hip, phase: 0.90, width: 0.15, amplitude_deg: -1.5}
       stiffness_scale: 1.0
       feedforward_scale: 1.0
-plant:
-  time_step_s: 0.01
+plant:  # continuous, one RK2 step per controller tick: within 2 % of the converged
+  time_step_s: 0.0  # reference (README: accuracy and speed)
+  integrator: runge_kutta2
+  max_step_s: 0.01
 true_muscle_overrides:
   hip_flexor_r: &hip_true {u_thr_us: 250, u_sat_us: 662.5, t_fat_s: 36.07, t_rec_s: 74.97,
                            mu_min: 0.0775, t_rise_s: 0.1976, t_fall_s: 0.1632, t_e_s: 0.0155}

@@ -60,7 +60,7 @@ SCENARIO_CASES = [
      None, ["controller", "must be a mapping"]),
     ("duplicate_key", edited(SCENARIO, "seed: 1", "seed: 1\nseed: 2"), None,
      ["duplicate key 'seed'"]),
-    ("step_of_10_ns", edited(SCENARIO, "time_step_s: 0.01", "time_step_s: 0.00000001"),
+    ("step_of_10_ns", edited(SCENARIO, "time_step_s: 0.0 ", "time_step_s: 0.00000001 "),
      None, ["plant.time_step_s"]),
     ("duration_that_exhausts_memory", edited(SCENARIO, "seed: 1", "seed: 1\nduration_s: 1.0e+9"),
      None, ["duration_s", "3600"]),

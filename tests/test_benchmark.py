@@ -13,14 +13,21 @@ def test_scenario_and_tick_cases_run_and_report():
     loaded = load_scenario("high_low_error")
     case = case_scenario("hapc_high_low_error", loaded, 1, duration_s=2.0)
     assert case["simulated_s"] == 2.0 and case["realtime_factor"] > 0
-    deviation = case["max_error_vs_reference"]
-    assert deviation["reference_time_step_s"] == 0.001
-    assert 0 <= deviation["rms_joint_angle_deg"] <= deviation["max_joint_angle_deg"] < 5
+    # the run's cost in floors measured beside it, and what that is at the nominal 25 µs floor
+    assert len(case["floor_us_runs"]) == 1 and case["per_tick_floors"] > 0
+    assert case["realtime_factor_at_nominal_floor"] == pytest.approx(
+        1e6 / (case["per_tick_floors"] * 25.0 * 100.0))
+    accuracy = case["accuracy_vs_reference"]
+    assert accuracy["reference_plant"]["integrator"] == "runge_kutta3"
+    # the whole run and the one behaviour a 2 s run reaches, 4 headline metrics each
+    assert accuracy["metrics"] == len(accuracy["deviations"]) == 8
+    for d in accuracy["deviations"].values():
+        assert d["relative"] == pytest.approx((d["value"] - d["reference"]) / d["reference"])
     tick = case_controller_tick(loaded, 3.0)
     assert tick["per_tick_us"] > 0 and tick["ticks"] >= 200
     text = table({"machine": {"cpu": "x", "cores": 2, "python": "3"},
                   "cases": [case, tick, {"name": "opensim_peer", "skipped": "no opensim"}]})
-    assert "hapc_high_low_error" in text and "skipped" in text and "vs 1 ms" in text
+    assert "hapc_high_low_error" in text and "skipped" in text and "vs reference" in text
 
 
 def test_peer_is_skipped_cleanly_without_opensim(monkeypatch, tmp_path, capsys):

@@ -18,6 +18,7 @@ SHORT = ["--duration", "0.3", "--quiet"]
 TABLES = ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
           "motion.mot", "controls.sto"]
 FIGURES = ["fig3_adaptation.png", "path.png", "joints.png"]
+ANIMATION = ["animation.html"]  # the run in the browser (tests/test_animation.py)
 TICKS_HEADER_START = "time,q_right_hip,q_ref_right_hip,err_right_hip,exo_torque_right_hip"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -250,24 +251,23 @@ def check_tables(out: Path, seconds: float = 0.3) -> None:
 
 
 def test_fig3_of_a_run_without_a_completed_cycle(short_run, tmp_path):
-    from hapc_drake.results.plots import figure_fig3
+    from hapc_drake.results.plots import figure_fig3, run_labels
     from hapc_drake.results.tables import align
 
     loaded, log = short_run
-    figure_fig3(align(log, len(loaded.scenario.channels)), loaded, tmp_path / "fig3.png")
+    figure_fig3(align(log, len(loaded.scenario.channels)), run_labels(loaded),
+                tmp_path / "fig3.png")
     assert (tmp_path / "fig3.png").read_bytes().startswith(PNG_MAGIC)
 
 
 def test_path_and_joint_figures(short_run, tmp_path):
-    from hapc_drake.results.plots import figure_path
+    from hapc_drake.results.plots import figure_joints, figure_path, run_labels
     from hapc_drake.results.tables import align
 
     loaded, log = short_run
-    from hapc_drake.results.plots import figure_joints
-
     ticks = align(log, len(loaded.scenario.channels))
-    figure_path(ticks, loaded, tmp_path / "path.png")
-    figure_joints(ticks, tmp_path / "joints.png")
+    figure_path(ticks, run_labels(loaded), tmp_path / "path.png")
+    figure_joints(ticks, run_labels(loaded), tmp_path / "joints.png")
     for name in ("path.png", "joints.png"):
         assert (tmp_path / name).read_bytes().startswith(PNG_MAGIC), name
 
@@ -293,12 +293,12 @@ def test_simulate_writes_the_results_folder(tmp_path, capsys):
     assert f"results: {out.resolve()}" in stdout
     listed = listed_files(stdout)
     assert listed[:len(TABLES)] == TABLES
-    assert sorted(listed[len(TABLES):]) == sorted(FIGURES)
+    assert sorted(listed[len(TABLES):]) == sorted(FIGURES + ANIMATION)
     for name in listed:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     for name in FIGURES:
         assert (out / name).read_bytes().startswith(PNG_MAGIC), name
-    assert sorted(p.name for p in out.iterdir()) == sorted(TABLES + FIGURES)
+    assert sorted(p.name for p in out.iterdir()) == sorted(TABLES + FIGURES + ANIMATION)
     check_tables(out)
 
 
@@ -310,7 +310,7 @@ def test_force_moves_the_old_folder_aside_and_writes_a_new_one(tmp_path, capsys)
     assert aside.name.startswith("run.old-")
     assert snapshot(aside) == before
     assert f"moved the existing {out} to {aside}" in stdout
-    assert sorted(p.name for p in out.iterdir()) == sorted(TABLES + FIGURES)
+    assert sorted(p.name for p in out.iterdir()) == sorted(TABLES + FIGURES + ANIMATION)
     check_tables(out)
 
 

@@ -109,7 +109,8 @@ def test_hpc_to_hapc_changes_by_hand(pilot_muscles):
 
 def test_parallel_runs_equal_serial_runs(tmp_path):
     scenario = str(short_scenario(tmp_path, cycles=2, variants="[HAPC, FPC]"))
-    serial = run_variants(scenario, ["HAPC", "FPC"], tmp_path / "serial", jobs=1)
+    serial = run_variants(scenario, ["HAPC", "FPC"], tmp_path / "serial", jobs=1,
+                          animation=False)
     parallel = run_variants(scenario, ["HAPC", "FPC"], tmp_path / "parallel", jobs=2)
     for variant in ("HAPC", "FPC"):
         a, b = dict(serial[variant]), dict(parallel[variant])
@@ -117,6 +118,9 @@ def test_parallel_runs_equal_serial_runs(tmp_path):
         assert a == b
     assert (tmp_path / "serial" / "FPC" / "ticks.csv").read_text() == \
         (tmp_path / "parallel" / "FPC" / "ticks.csv").read_text()
+    for variant in ("HAPC", "FPC"):  # the workers write animation.html unless told not to
+        assert not (tmp_path / "serial" / variant / "animation.html").exists()
+        assert (tmp_path / "parallel" / variant / "animation.html").stat().st_size > 1e6
 
 
 def test_compare_end_to_end(tmp_path, capsys):
@@ -127,6 +131,7 @@ def test_compare_end_to_end(tmp_path, capsys):
     assert "| HAPC | 1 (" in printed and f"results: {out.resolve()}" in printed
     for variant in ("HAPC", "HPC", "EPC", "FPC"):
         assert (out / variant / "ticks.csv").is_file() and (out / variant / "summary.json")
+        assert (out / variant / "animation.html").is_file()
     for name in ("comparison.csv", "comparison.json", "comparison.md", "comparison.png"):
         assert (out / name).stat().st_size > 0
     result = json.loads((out / "comparison.json").read_text())

@@ -255,23 +255,35 @@ def test_gain_list_with_wrong_length(tmp_path):
 # --- plant ------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("step", ["0.003", "0.004", "0.006"])
-def test_time_step_not_an_integer_fraction_of_the_controller_period(tmp_path, step):
-    path = scenario_file(tmp_path, "time_step_s: 0.01", f"time_step_s: {step}")
-    assert_config_error(path, "plant.time_step_s", "an integer fraction of the controller period",
-                        f"(got {step})")
+@pytest.mark.parametrize(("step", "shown"), [("0.003", "0.003"), ("0.004", "0.004"),
+                                             ("0.006", "0.006"), ("0.00005", "5e-05")])
+def test_discrete_step_not_an_integer_fraction_of_the_controller_period(tmp_path, step, shown):
+    path = scenario_file(tmp_path, "time_step_s: 0.0 ", f"time_step_s: {step} ")
+    assert_config_error(path, "plant.time_step_s",
+                        "0 (continuous) or an integer fraction of the controller period",
+                        f"(got {shown})")
 
 
 def test_time_step_longer_than_the_controller_period(tmp_path):
-    path = scenario_file(tmp_path, "time_step_s: 0.01", "time_step_s: 0.02")
-    assert_config_error(path, "plant.time_step_s", "must be in [0.0001, 0.01]", "(got 0.02)")
+    path = scenario_file(tmp_path, "time_step_s: 0.0 ", "time_step_s: 0.02 ")
+    assert_config_error(path, "plant.time_step_s", "must be in [0, 0.01]", "(got 0.02)")
 
 
-@pytest.mark.parametrize("step", ["0.001", "0.002", "0.0025", "0.01"])
-def test_time_step_integer_fractions_are_accepted(tmp_path, step):
-    loaded = load_scenario(str(scenario_file(tmp_path, "time_step_s: 0.01",
-                                             f"time_step_s: {step}")))
+@pytest.mark.parametrize("step", ["0.0", "0.001", "0.002", "0.0025", "0.01"])
+def test_time_step_zero_or_integer_fractions_are_accepted(tmp_path, step):
+    loaded = load_scenario(str(scenario_file(tmp_path, "time_step_s: 0.0 ",
+                                             f"time_step_s: {step} ")))
     assert loaded.scenario.plant.time_step_s == float(step)
+
+
+def test_unknown_integrator(tmp_path):
+    path = scenario_file(tmp_path, "integrator: runge_kutta2", "integrator: euler")
+    assert_config_error(path, "plant.integrator", "runge_kutta2", "(got 'euler')")
+
+
+def test_integrator_step_longer_than_the_controller_period(tmp_path):
+    path = scenario_file(tmp_path, "max_step_s: 0.01", "max_step_s: 0.02")
+    assert_config_error(path, "plant.max_step_s", "must be in [1e-05, 0.01]", "(got 0.02)")
 
 
 # --- missing files and names ------------------------------------------------------------------

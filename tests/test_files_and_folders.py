@@ -22,7 +22,8 @@ HAPC = [sys.executable, "-m", "hapc_drake.cli"]
 ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
 PILOT = models_dir() / "subjects" / "pilot.yaml"
 SIM_FILES = {"ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
-             "motion.mot", "controls.sto", "fig3_adaptation.png", "path.png", "joints.png"}
+             "motion.mot", "controls.sto", "fig3_adaptation.png", "path.png", "joints.png",
+             "animation.html"}
 AS_ROOT = os.geteuid() == 0
 
 

@@ -1,6 +1,8 @@
 """The shipped model data are what tools/derive_reference_data.py derives from OpenSim's
-gait10dof18musc facts and walking motion in ../shared/reference (skipped when absent)."""
+gait10dof18musc model (with the importer of `hapc model import`) and walking motion in
+../shared/reference (skipped when absent; the model files also need the opensim package)."""
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -9,26 +11,30 @@ import numpy as np
 import pytest
 
 from hapc_drake.config.data_files import models_dir
+from hapc_drake.config.model_folder import BUNDLED_FILES
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.sim.muscle_geometry import load_geometry
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT.parent / "shared" / "reference"
 needs_reference = pytest.mark.skipif(
-    not (REFERENCE / "gait1018_facts.json").is_file(),
-    reason="../shared/reference (OpenSim gait10dof18musc facts) not present")
-
-SHIPPED = ("reference_path.csv", "muscles_gait1018.yaml", "segments_gait1018.yaml")
+    not (REFERENCE / "subject01_walk_IK.mot").is_file(),
+    reason="../shared/reference (OpenSim's gait10dof18musc and walking motion) not present")
+HAS_OPENSIM = importlib.util.find_spec("opensim") is not None
 
 
 @needs_reference
 def test_derivation_reproduces_the_shipped_files(tmp_path):
     subprocess.run([sys.executable, str(ROOT / "tools" / "derive_reference_data.py"),
-                    "--facts", str(REFERENCE / "gait1018_facts.json"),
+                    "--osim", str(REFERENCE / "gait10dof18musc.osim"),
                     "--motion", str(REFERENCE / "subject01_walk_IK.mot"),
                     "--out-dir", str(tmp_path)], check=True, capture_output=True)
-    for name in SHIPPED:
+    shipped = ["reference_path.csv", *(BUNDLED_FILES.values() if HAS_OPENSIM else ())]
+    for name in shipped:
         assert (tmp_path / name).read_text() == (models_dir() / name).read_text(), name
+    if not HAS_OPENSIM:
+        pytest.skip("the model files need the opensim package (pip install '.[opensim]'); "
+                    "the reference path was checked")
 
 
 def test_reference_path_is_a_gait_cycle_inside_the_h3_range():

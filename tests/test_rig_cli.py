@@ -69,7 +69,7 @@ def test_a_stop_signal_ends_the_session_cleanly(tmp_path, signum):
     assert list(steps) == ["Ll_stop", "exo motor-stopped", "close devices"]
     assert "missed deadlines: " in stdout and "session ended: safe state after operator_stop" \
         in stdout
-    assert (out / "fig3_adaptation.png").is_file()
+    assert (out / "fig3_adaptation.png").is_file() and (out / "animation.html").is_file()
 
 
 def test_sigkill_loses_at_most_the_last_second_and_report_remakes_the_rest(tmp_path, capsys):
@@ -88,9 +88,10 @@ def test_sigkill_loses_at_most_the_last_second_and_report_remakes_the_rest(tmp_p
     last_t = float(complete[-1][header.index("time")])
     # ≥ 3 s ran (1 s of rows seen, then 2 s); at most ~1 s of them may be missing
     assert last_t >= 3.0 - 1.0 - 0.3, last_t
-    assert not (out / "summary.json").exists()
+    assert not (out / "summary.json").exists() and not (out / "animation.html").exists()
     assert time.monotonic() - killed < 30
     assert main(["report", str(out)]) == 0
+    assert (out / "animation.html").is_file()  # remade from ticks.csv, as the figures
     summary = json.loads((out / "summary.json").read_text())
     assert summary["whole_run"]["duration_s"] == pytest.approx(len(complete) * 0.01, abs=0.02)
     assert summary["rig"]["ended"].startswith("unknown")

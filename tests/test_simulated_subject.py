@@ -4,19 +4,12 @@ and controller's port contract."""
 import numpy as np
 import pytest
 from conftest import tick
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from hapc_drake.body.plant import (
     REFERENCE_MASS_KG,
-    add_leg_plant,
-    joint_index_maps,
-    joint_limits,
     scaled_model_sdf,
 )
 from hapc_drake.config.muscle_bank import MuscleBank
-from hapc_drake.config.scenario import PlantConfig
 from hapc_drake.config.subject import Subject
 from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.controller import make_controller
@@ -39,27 +32,6 @@ def test_model_scaling_to_the_subject():
     assert "0 -0.187 0" in tall  # femur COM 0.17 m scaled by 1.1
 
 
-def test_h3_joint_ranges_and_limits_hold():
-    builder = DiagramBuilder()
-    plant = add_leg_plant(builder, Subject(), PlantConfig(time_step_s=0.005))
-    lower, upper = joint_limits(plant)
-    np.testing.assert_allclose(np.rad2deg(lower), [-30, -5, -30, -5], atol=1e-4)
-    np.testing.assert_allclose(np.rad2deg(upper), [105, 105, 105, 105], atol=1e-4)
-    # the exo motors push every joint hard towards a limit for 2 s (50 N·m cannot lift the
-    # straight leg to 105° hip flexion, so the hips are pushed into extension)
-    push = builder.AddSystem(ConstantVectorSource([-50.0, 50.0, -50.0, -50.0]))
-    builder.Connect(push.get_output_port(), plant.get_actuation_input_port())
-    simulator = Simulator(builder.Build())
-    context = plant.GetMyContextFromRoot(simulator.get_context())
-    worst_over = 0.0
-    for t in np.arange(0.1, 2.0, 0.1):
-        simulator.AdvanceTo(t)
-        q = plant.GetPositions(context)[joint_index_maps(plant)[0]]
-        worst_over = max(worst_over, np.max(q - upper), np.max(lower - q))
-    assert worst_over < np.deg2rad(1.0)  # the limits hold (within SAP's compliance)
-    np.testing.assert_allclose(np.rad2deg(q), [-30, 105, -30, -5], atol=1.0)  # at the stops
-
-
 @pytest.fixture(scope="module")
 def human_parts(loaded):
     s = loaded.scenario
@@ -73,8 +45,7 @@ def test_human_cadence_and_feedforward(loaded, human_parts):
     human = Human(loaded.scenario.human, tables, schedule, DT)
     context = human.CreateDefaultContext()
     q, v, ff = human.intention(0.0, 0)
-    human.GetInputPort("joint.position").FixValue(context, q)
-    human.GetInputPort("joint.velocity").FixValue(context, v)
+    human.GetInputPort("joint.state").FixValue(context, np.concatenate([q, v]))
     tick(human, context)
     behaviour = loaded.scenario.human.behaviours[0]
     # on the intended trajectory the PD part vanishes: torque = scaled feed-forward
@@ -97,8 +68,8 @@ def test_human_strength_cap(loaded, human_parts):
     tables, schedule = human_parts
     human = Human(loaded.scenario.human, tables, schedule, DT)
     context = human.CreateDefaultContext()
-    human.GetInputPort("joint.position").FixValue(context, np.deg2rad([80, 100, -80, -100]))
-    human.GetInputPort("joint.velocity").FixValue(context, np.zeros(4))
+    human.GetInputPort("joint.state").FixValue(
+        context, np.concatenate([np.deg2rad([80, 100, -80, -100]), np.zeros(4)]))
     tick(human, context)
     torque = human.GetOutputPort("torque").Eval(context)
     np.testing.assert_allclose(np.abs(torque), STRENGTH)
@@ -113,8 +84,8 @@ def test_fes_muscles_true_state_and_torque_sign(loaded):
     muscles = FesMuscles(bank, torque_tables(geometry, forces), period_s=DT,
                          stim_frequency_hz=25.0)
     context = muscles.CreateDefaultContext()
-    muscles.GetInputPort("joint.position").FixValue(context, np.deg2rad([10, 30, 0, 0]))
-    muscles.GetInputPort("joint.velocity").FixValue(context, np.zeros(4))
+    muscles.GetInputPort("joint.state").FixValue(
+        context, np.concatenate([np.deg2rad([10, 30, 0, 0]), np.zeros(4)]))
     muscles.GetInputPort("fes.pulse_width").FixValue(context, [5000.0, 0.0])
     for _ in range(100):
         tick(muscles, context)

@@ -108,6 +108,7 @@ def test_a_failing_case_is_recorded_and_the_others_go_on(tmp_path):
     assert by_case["c0002"].summary is None and "FileExistsError" in by_case["c0002"].error
     assert all(by_case[c].summary is not None for c in ("c0001", "c0003", "c0004"))
     assert (tmp_path / "c0004" / "ticks.csv").is_file()  # --keep-results wrote the folder
+    assert (tmp_path / "c0004" / "animation.html").is_file()  # the whole folder
 
 
 def _free_port() -> int:

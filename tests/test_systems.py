@@ -28,27 +28,48 @@ def gait_vector(phase=(0, 0), cycle=(0, 0), complete=(1, 1, 1, 1)) -> np.ndarray
 
 def test_path_tracker_projects_onto_the_closest_point():
     points = default_path().points
-    tracker = PathTracker(points, DT, tie=np.deg2rad(0.25))
+    tracker = PathTracker(points, tie=np.deg2rad(0.25))
     context = tracker.CreateDefaultContext()
     # a point 1° off the middle of segment 30 (right leg) and on vertex 70 (left leg)
     mid = 0.5 * (points[30] + points[31])
     normal = np.array([-(points[31] - points[30])[1], (points[31] - points[30])[0]])
     normal /= np.linalg.norm(normal)
     q = np.concatenate([mid + np.deg2rad(1.0) * normal, points[70]])
-    tracker.get_input_port(0).FixValue(context, q)
-    y = tracker.get_output_port(0).Eval(context)
+    tracker.GetInputPort("joint.position").FixValue(context, q)
+    previous = tracker.GetInputPort("tracking.previous")
+    previous.FixValue(context, np.zeros(TRACKING.size))  # the hold before the first tick
+    y = tracker.GetOutputPort("tracking").Eval(context)
     np.testing.assert_allclose(y[TRACKING.ref][:2], mid, atol=1e-12)
     np.testing.assert_allclose(y[TRACKING.err][:2], -np.deg2rad(1.0) * normal, atol=1e-12)
     assert y[TRACKING.progress][0] == pytest.approx(30.5 / 100)
     assert y[TRACKING.progress][1] == pytest.approx(0.70)
-    tick(tracker, context)
-    np.testing.assert_array_equal(tracker.GetOutputPort("tracking.log").Eval(context), y)
+    assert y[TRACKING.valid][0] == 1.0
     # moving the leg back 10 segments: the closest point follows it (no timing imposed)
+    previous.FixValue(context, y)
     q[:2] = points[20]
-    tracker.get_input_port(0).FixValue(context, q)
-    y = tracker.get_output_port(0).Eval(context)
+    tracker.GetInputPort("joint.position").FixValue(context, q)
+    y = tracker.GetOutputPort("tracking").Eval(context)
     assert y[TRACKING.progress][0] == pytest.approx(0.20)
     np.testing.assert_allclose(y[TRACKING.err][:2], 0.0, atol=1e-15)
+
+
+def test_path_tracker_keeps_its_branch_where_two_are_as_close():
+    """At a point equidistant (within the tie) from two branches, the held previous progress
+    picks the branch; with no previous point (valid 0) the global closest wins."""
+    points = np.array([[np.cos(a), np.sin(a)] for a in np.linspace(0, 2 * np.pi, 100,
+                                                                     endpoint=False)])
+    tracker = PathTracker(points, tie=0.05)
+    context = tracker.CreateDefaultContext()
+    # the centre of the circle is equally far from every segment
+    tracker.GetInputPort("joint.position").FixValue(context, np.zeros(4))
+    previous = tracker.GetInputPort("tracking.previous")
+    for s_prev in (0.25, 0.6):
+        previous.FixValue(context, TRACKING.pack(progress=s_prev, valid=1.0))
+        y = tracker.GetOutputPort("tracking").Eval(context)
+        np.testing.assert_allclose(y[TRACKING.progress], s_prev, atol=0.01)
+    previous.FixValue(context, TRACKING.pack(progress=0.6, valid=0.0))
+    free = tracker.GetOutputPort("tracking").Eval(context)[TRACKING.progress]
+    assert abs(free[0] - 0.6) > 0.05  # no previous point: not drawn to s = 0.6
 
 
 def test_gait_fsm_phase_and_cycle_with_hysteresis():

@@ -1,18 +1,21 @@
-"""Derive the bundled reference path, muscle data and segment facts from OpenSim sources.
+"""Derive the bundled reference path and model data from OpenSim sources.
 
 Writes, into ``--out-dir`` (default ``models/``):
 
 * ``reference_path.csv``     one gait cycle of the right leg's (hip, knee), 100 points per cycle,
-* ``muscles_gait1018.yaml``  muscle parameters and moment-arm / MTU-length sweeps,
-* ``segments_gait1018.yaml`` leg segment inertial facts and joint centres.
+  from the walking motion;
+* ``leg_h3.sdf``, ``muscles_gait1018.yaml``, ``segments_gait1018.yaml``: the plant, the FES
+  muscles' parameters and moment-arm / MTU-length sweeps, and the leg's segments, as
+  ``hapc model import`` writes them for gait10dof18musc.osim (one derivation path: the
+  importer, ``hapc_drake/model_import``, reads the model with OpenSim itself). Needs the
+  ``opensim`` package (``pip install '.[opensim]'``); without it only the path is derived.
 
 Sources and credit
 ------------------
 * Musculoskeletal facts: the OpenSim model *gait10dof18musc* ("Gait10dof18musc") by Ajay Seth,
   closely based on Delp et al. (1990), Yamaguchi & Zajac (1989) and Anderson & Pandy (1999, 2001),
   from github.com/opensim-org/opensim-models, licensed Creative Commons Attribution 3.0
-  (CC BY 3.0). The facts file is a JSON digest of that model (bodies, joints, muscle parameters
-  and moment-arm/length sweeps computed with OpenSim).
+  (CC BY 3.0).
 * Motion: ``subject01_walk_IK.mot``, inverse-kinematics result of the subject01 walking example
   distributed by the OpenSim project (CC BY 3.0).
 
@@ -31,9 +34,6 @@ Run from the repository root:  ``python tools/derive_reference_data.py``
 from __future__ import annotations
 
 import argparse
-import json
-import re
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -41,15 +41,6 @@ import numpy as np
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_REF_DIR = REPO_ROOT.parent / "shared" / "reference"
 
-MUSCLES = ("iliopsoas", "glut_max", "vasti", "bifemsh", "rect_fem", "hamstrings")
-# OpenSim coordinate (right side) -> (our joint name, sign from OpenSim to ours)
-COORDS = {"hip_flexion_r": ("hip", 1.0), "knee_angle_r": ("knee", -1.0)}
-FOOT_BODIES = ("talus_r", "calcn_r", "toes_r")
-
-CREDIT_MODEL = (
-    "OpenSim model gait10dof18musc by Ajay Seth et al. (based on Delp et al. 1990), "
-    "github.com/opensim-org/opensim-models, CC BY 3.0"
-)
 CREDIT_MOTION = "subject01_walk_IK.mot, subject01 walking example of the OpenSim project, CC BY 3.0"
 
 
@@ -313,376 +304,55 @@ def write_path_csv(path: Path, phase, hip, knee, info, n_harmonics: int, keep: f
 # ----------------------------------------------------------------------------------------------
 # Muscles
 # ----------------------------------------------------------------------------------------------
+# Model data: the importer of `hapc model import`, run on gait10dof18musc
+# ----------------------------------------------------------------------------------------------
+
+# The muscles' expected roles (our signs) over the reference path's range.
+EXPECTED_ROLES = (("iliopsoas", "hip", +1), ("glut_max", "hip", -1), ("rect_fem", "hip", +1),
+                  ("hamstrings", "hip", -1), ("vasti", "knee", -1), ("rect_fem", "knee", -1),
+                  ("bifemsh", "knee", +1), ("hamstrings", "knee", +1))
 
 
-MIRRORED_VECTORS = ("location", "translation", "com_in_body")  # z is negated on the left
-IGNORED_KEYS = ("meshes", "note")  # display-only
-
-
-def _left(name: str) -> str:
-    """Left-side name of a right-side one: 'psoas_r-P1' -> 'psoas_l-P1' ('active_range' kept)."""
-    return re.sub(r"_r(?![a-z])", "_l", name)
-
-
-def _mirror_ok(a, b, tol: float = 1e-12) -> bool:
-    """True if b is a with z negated and _r names (bodies, coordinates, points) made _l."""
-    if isinstance(a, dict):
-        keys = [k for k in a if k not in IGNORED_KEYS]
-        if not isinstance(b, dict) or {_left(k) for k in keys} != {
-            k for k in b if k not in IGNORED_KEYS
-        }:
-            return False
-        for key in keys:
-            va, vb = a[key], b[_left(key)]
-            if key in MIRRORED_VECTORS and isinstance(va, list):
-                if not np.allclose([va[0], va[1], -va[2]], vb, atol=tol):
-                    return False
-            elif key == "z_location":  # MovingPathPoint z(q) spline
-                if va["x"] != vb["x"] or not np.allclose(-np.asarray(va["y"]), vb["y"], atol=tol):
-                    return False
-            elif not _mirror_ok(va, vb, tol):
-                return False
-        return True
-    if isinstance(a, list):
-        return (
-            isinstance(b, list)
-            and len(a) == len(b)
-            and all(_mirror_ok(x, y, tol) for x, y in zip(a, b, strict=True))
-        )
-    if isinstance(a, str):
-        return b == _left(a)
-    if isinstance(a, bool) or not isinstance(a, float | int):
-        return a == b
-    return isinstance(b, float | int) and abs(a - b) <= tol
-
-
-def symmetry_report(facts: dict) -> str:
-    """Check that the used muscles, leg bodies and leg joints are left/right mirror images."""
-    for name in MUSCLES:
-        r, left = facts["muscles"][f"{name}_r"], facts["muscles"][f"{name}_l"]
-        common = [k for k in r if k in left]
-        if not _mirror_ok({k: r[k] for k in common}, {k: left[k] for k in common}):
-            raise ValueError(f"{name}: _l is not the mirror image of _r")
-    for body in ("femur", "tibia", "talus", "calcn", "toes"):
-        if not _mirror_ok(facts["bodies"][f"{body}_r"], facts["bodies"][f"{body}_l"]):
-            raise ValueError(f"body {body}: _l is not the mirror image of _r")
-    for joint in ("hip", "knee", "ankle", "subtalar", "mtp"):
-        if not _mirror_ok(facts["joints"][f"{joint}_r"], facts["joints"][f"{joint}_l"]):
-            raise ValueError(f"joint {joint}: _l is not the mirror image of _r")
-    with_l = [n for n in MUSCLES if "sweeps" in facts["muscles"][f"{n}_l"]]
-    for name in with_l:
-        for coord, sweep in facts["muscles"][f"{name}_r"]["sweeps"].items():
-            if sweep["rows"] != facts["muscles"][f"{name}_l"]["sweeps"][_left(coord)]["rows"]:
-                raise ValueError(f"{name}: _l sweep differs from _r sweep for {coord}")
-    sweeps = (
-        "the _l sweeps equal the _r sweeps"
-        if len(with_l) == len(MUSCLES)
-        else "the facts file has sweeps for the _r muscles only"
-        + (f" (and for {', '.join(with_l)}_l, equal)" if with_l else "")
-        + ", so the _l sweeps equal the _r ones by mirror symmetry"
-    )
-    return (
-        "the six muscles' _l parameters equal the _r ones and their path points (incl. moving "
-        "and conditional points) are the _r ones with z -> -z, as are the leg bodies and joints "
-        f"(hip, knee incl. its translation splines, ankle, subtalar, mtp); {sweeps}"
-    )
-
-
-def muscle_table(facts: dict) -> dict[str, dict]:
-    """Our-convention muscle records (angles in degrees, ascending)."""
-    out = {}
-    for name in MUSCLES:
-        rec = facts["muscles"][f"{name}_r"]
-        joints = []
-        for coord, (joint, sign) in COORDS.items():
-            if coord not in rec["sweeps"]:
-                continue
-            sweep = rec["sweeps"][coord]
-            cols = sweep["columns"]
-            if cols != ["angle_deg", "mtu_length_m", "moment_arm_m"]:
-                raise ValueError(f"{name}/{coord}: unexpected sweep columns {cols}")
-            if sweep.get("other_coords") != "zero":
-                raise ValueError(f"{name}/{coord}: sweep not taken with other coordinates at 0")
-            rows = sorted(((sign * a, length, sign * r) for a, length, r in sweep["rows"]))
-            joints.append(
-                {
-                    "joint": joint,
-                    "angles_deg": [a for a, _, _ in rows],
-                    "mtu_length_m": [length for _, length, _ in rows],
-                    "moment_arm_m": [r for _, _, r in rows],
-                }
-            )
-        out[name] = {
-            "max_isometric_force_n": rec["max_isometric_force"],
-            "optimal_fiber_length_m": rec["optimal_fiber_length"],
-            "tendon_slack_length_m": rec["tendon_slack_length"],
-            "pennation_angle_rad": rec["pennation_angle_at_optimal"],
-            "max_contraction_velocity_lopt_per_s": rec["max_contraction_velocity"],
-            "joints": joints,
-        }
-    return out
-
-
-def moment_arm_consistency(table: dict) -> dict[tuple[str, str], float]:
-    """Max |r - (-dL/dq)| per muscle/joint, central differences in radians (interior points)."""
-    out = {}
-    for name, rec in table.items():
-        for j in rec["joints"]:
-            q = np.radians(j["angles_deg"])
-            length = np.asarray(j["mtu_length_m"])
-            r = np.asarray(j["moment_arm_m"])
-            d = -(length[2:] - length[:-2]) / (q[2:] - q[:-2])
-            out[(name, j["joint"])] = float(np.abs(d - r[1:-1]).max())
-    return out
-
-
-def moment_arm_over(table: dict, name: str, joint: str, lo_deg: float, hi_deg: float):
-    """(min, max) of a muscle's moment arm about a joint over [lo_deg, hi_deg] (linear interp)."""
-    j = next(x for x in table[name]["joints"] if x["joint"] == joint)
+def moment_arm_over(model, name: str, joint: str, lo_deg: float, hi_deg: float):
+    """(min, max) of a right muscle's moment arm (m) about a joint over [lo_deg, hi_deg]."""
+    sweep = model.muscles[f"{name}_r"].sweeps[joint]
     a = np.linspace(lo_deg, hi_deg, 401)
-    r = np.interp(a, j["angles_deg"], j["moment_arm_m"])
+    r = np.interp(a, sweep.angles_deg, sweep.moment_arm_m)
     return float(r.min()), float(r.max())
 
 
-# ----------------------------------------------------------------------------------------------
-# Segments
-# ----------------------------------------------------------------------------------------------
+def derive_model(osim: Path, out_dir: Path, hip_range, knee_range) -> tuple[list[str], bool]:
+    """Write the bundled model files as `hapc model import` writes them for `osim`; returns
+    the names written and whether the muscles' roles hold over the path's range. Without the
+    opensim package nothing is written (the names list is empty), and it says so."""
+    from hapc_drake.cli.common import CommandError
+    from hapc_drake.config.model_folder import BUNDLED_FILES
+    from hapc_drake.model_import.importer import model_texts
+    from hapc_drake.model_import.osim_reader import import_opensim, read_osim
 
-
-def _inertia_matrix(d: dict) -> np.ndarray:
-    return np.array(
-        [
-            [d["Ixx"], d["Ixy"], d["Ixz"]],
-            [d["Ixy"], d["Iyy"], d["Iyz"]],
-            [d["Ixz"], d["Iyz"], d["Izz"]],
-        ]
-    )
-
-
-def segment_facts(facts: dict) -> dict:
-    bodies = facts["bodies"]
-    derived = facts["derived"]
-    origins = {k: np.asarray(v) for k, v in derived["body_origins_in_ground"].items()}
-    coms = {k: np.asarray(v) for k, v in derived["body_coms_in_ground"].items()}
-    # The lumping below adds vectors and inertias across frames, valid only if all leg frames
-    # are parallel to ground in the default pose.
-    for joint in ("hip_r", "knee_r", "ankle_r", "subtalar_r", "mtp_r"):
-        for frame in ("parent_frame", "child_frame"):
-            if any(abs(v) > 0 for v in facts["joints"][joint][frame]["orientation_xyz_body_fixed"]):
-                raise ValueError(f"{joint} {frame} is rotated; lumping assumes parallel frames")
-    for body in ("femur_r", "tibia_r", *FOOT_BODIES):
-        want = origins[body] + np.asarray(bodies[body]["com_in_body"])
-        if not np.allclose(want, coms[body], atol=1e-9):
-            raise ValueError(f"{body}: derived COM in ground disagrees with com_in_body")
-
-    def single(body: str) -> dict:
-        b = bodies[body]
-        inertia = b["inertia_about_com_in_body"]
-        return {
-            "body": body,
-            "mass_kg": b["mass"],
-            "com_m": list(b["com_in_body"]),
-            "inertia_kgm2": {"ixx": inertia["Ixx"], "iyy": inertia["Iyy"], "izz": inertia["Izz"]},
-            "products_kgm2": [inertia["Ixy"], inertia["Ixz"], inertia["Iyz"]],
-        }
-
-    masses = np.array([bodies[b]["mass"] for b in FOOT_BODIES])
-    mass = float(masses.sum())
-    com_ground = sum(m * coms[b] for m, b in zip(masses, FOOT_BODIES, strict=True)) / mass
-    inertia = np.zeros((3, 3))
-    for m, b in zip(masses, FOOT_BODIES, strict=True):
-        d = coms[b] - com_ground
-        inertia += _inertia_matrix(bodies[b]["inertia_about_com_in_body"])
-        inertia += m * (d @ d * np.eye(3) - np.outer(d, d))
-    com_tibia = com_ground - origins["tibia_r"]
-    com_ankle = com_ground - origins["talus_r"]
-    foot = {
-        "body": "+".join(FOOT_BODIES),
-        "mass_kg": mass,
-        "com_m": [float(v) for v in com_tibia],
-        "com_rel_ankle_m": [float(v) for v in com_ankle],
-        "inertia_kgm2": {"ixx": inertia[0, 0], "iyy": inertia[1, 1], "izz": inertia[2, 2]},
-        "products_kgm2": [inertia[0, 1], inertia[0, 2], inertia[1, 2]],
-    }
-    knee_table = sorted(
-        (-row["knee_deg"], *row["tibia_origin_in_femur"][:2])
-        for row in derived["knee_translation_vs_angle"]
-    )
-    return {
-        "femur": single("femur_r"),
-        "tibia": single("tibia_r"),
-        "foot": foot,
-        "hip_in_pelvis_m": list(facts["joints"]["hip_r"]["parent_frame"]["translation"]),
-        "hip_in_pelvis_derived_m": [float(v) for v in origins["femur_r"] - origins["pelvis"]],
-        "knee_in_femur_m": [float(v) for v in origins["tibia_r"] - origins["femur_r"]],
-        "ankle_in_tibia_m": [float(v) for v in origins["talus_r"] - origins["tibia_r"]],
-        "knee_table": knee_table,
-        "total_mass_kg": facts["total_mass"],
-    }
-
-
-def segment_table_lines(seg: dict) -> list[str]:
-    head = (
-        f"{'segment':<8} {'mass kg':>8} {'com x':>9} {'com y':>9} {'com z':>9} "
-        f"{'Ixx':>9} {'Iyy':>9} {'Izz':>9}  frame of com"
-    )
-    frames = {
-        "femur": "femur (origin = hip centre)",
-        "tibia": "tibia (origin = knee centre)",
-        "foot": "tibia origin, ankle at 0",
-    }
-    lines = [head]
-    for key in ("femur", "tibia", "foot"):
-        s = seg[key]
-        c, i = s["com_m"], s["inertia_kgm2"]
-        lines.append(
-            f"{key:<8} {s['mass_kg']:>8.4f} {c[0]:>9.5f} {c[1]:>9.5f} {c[2]:>9.5f} "
-            f"{i['ixx']:>9.6f} {i['iyy']:>9.6f} {i['izz']:>9.6f}  {frames[key]}"
-        )
-    fmt = "[{:.5f}, {:.5f}, {:.5f}]".format
-    lines += [
-        f"hip centre in pelvis frame (m):            {fmt(*seg['hip_in_pelvis_m'])}",
-        f"knee centre (tibia origin) in femur, q=0:  {fmt(*seg['knee_in_femur_m'])}",
-        f"ankle centre in tibia frame (m):           {fmt(*seg['ankle_in_tibia_m'])}",
-        f"foot COM relative to ankle centre (m):     {fmt(*seg['foot']['com_rel_ankle_m'])}",
-    ]
-    return lines
-
-
-# ----------------------------------------------------------------------------------------------
-# Plain YAML writing (no PyYAML needed)
-# ----------------------------------------------------------------------------------------------
-
-
-def num(x: float, sig: int = 10) -> str:
-    """A YAML float that YAML 1.1 and 1.2 loaders both read as a float (always has a '.')."""
-    x = float(x)
-    if x == 0.0:
-        return "0.0"
-    x = float(f"{x:.{sig}g}")
-    text = repr(x)
-    if "e" in text or "E" in text:
-        text = f"{x:.{sig + 6}f}".rstrip("0")
-    if "." not in text:
-        text += ".0"
-    if text.endswith("."):
-        text += "0"
-    return text
-
-
-def flow(values) -> str:
-    return "[" + ", ".join(num(v) for v in values) + "]"
-
-
-def comment_block(lines: list[str]) -> list[str]:
-    return [("# " + line).rstrip() for line in lines]
-
-
-def yaml_header(title: str) -> list[str]:
-    return [
-        title,
-        "Units: SI (N, m, kg, s); angles in degrees (angles_deg) or radians (_rad).",
-        *textwrap.wrap(f"Source: {CREDIT_MODEL}.", 92),
-        "Facts taken from a JSON digest of the model (gait1018_facts.json); numbers only, the",
-        "model files are not copied. Generated by tools/derive_reference_data.py; do not edit.",
-        "Frames (OpenSim): x anterior, y superior, z right (lateral for the right leg).",
-        "Sign convention (ours): hip flexion +, knee flexion + (= -OpenSim knee_angle).",
-    ]
-
-
-def write_muscles_yaml(path: Path, table: dict, seg: dict, sym_note: str) -> None:
-    lines = comment_block(
-        [
-            *yaml_header(
-                "Right-leg muscles of gait10dof18musc (the model is left/right symmetric)."
-            ),
-            "Moment arms are about OUR coordinates: knee moment arm = -(OpenSim's), and",
-            "mtu_length_m(q) = L_opensim(-q) for the knee; r = -dL/dq holds in both conventions.",
-            "Positive moment arm = flexor (hip or knee), negative = extensor. Sweeps are sorted",
-            "ascending by angle. Each joint's sweep was computed with all other coordinates at 0:",
-            "for the biarticular rect_fem and hamstrings the hip sweep has knee = 0 and the knee",
-            "sweep has hip = 0.",
-            "Muscle model in the source: Millard2012EquilibriumMuscle; max contraction velocity is",
-            "in optimal fibre lengths per second.",
-            *textwrap.wrap("Symmetry checked: " + sym_note + ".", 92),
-            "",
-            "Leg segment facts (also in segments_gait1018.yaml; inertia about the COM, kg m^2):",
-            *segment_table_lines(seg),
-        ]
-    )
-    lines.append("muscles:")
-    for name, rec in table.items():
-        lines.append(f"  {name}:")
-        for key in (
-            "max_isometric_force_n",
-            "optimal_fiber_length_m",
-            "tendon_slack_length_m",
-            "pennation_angle_rad",
-            "max_contraction_velocity_lopt_per_s",
-        ):
-            lines.append(f"    {key}: {num(rec[key])}")
-        lines.append("    joints:")
-        for j in rec["joints"]:
-            lines.append(f"      - joint: {j['joint']}")
-            lines.append(f"        angles_deg: {flow(j['angles_deg'])}")
-            lines.append(f"        mtu_length_m: {flow(j['mtu_length_m'])}")
-            lines.append(f"        moment_arm_m: {flow(j['moment_arm_m'])}")
-    path.write_text("\n".join(lines) + "\n")
-
-
-def write_segments_yaml(path: Path, seg: dict) -> None:
-    lines = comment_block(
-        [
-            *yaml_header("Right-leg segment inertial facts and joint centres of gait10dof18musc."),
-            "com_m is in the segment frame; inertia_kgm2 is about the COM, axes of the segment",
-            "frame (parallel to ground in the default pose). femur frame origin = hip centre;",
-            "tibia frame origin = knee centre (tibia origin at knee angle 0). The foot lumps",
-            "talus + calcn + toes welded at ankle angle 0: its com_m is relative to the TIBIA",
-            "origin (com_rel_ankle_m relative to the ankle centre), inertia by the parallel-axis",
-            "theorem.",
-            *textwrap.wrap(
-                "Products of inertia about the COM (xy, xz, yz; not listed below): "
-                + "; ".join(
-                    f"{k} {', '.join(f'{v:.3g}' for v in seg[k]['products_kgm2'])}"
-                    for k in ("femur", "tibia", "foot")
-                )
-                + ".",
-                92,
-            ),
-            "knee_in_femur_m is the knee centre at knee angle 0; the model's knee translates",
-            "slightly with angle (knee_tibia_origin_in_femur, our knee flexion +).",
-            "",
-            *segment_table_lines(seg),
-        ]
-    )
-    lines.append(f"model_total_mass_kg: {num(seg['total_mass_kg'])}")
-    lines.append("segments:")
-    for key in ("femur", "tibia", "foot"):
-        s = seg[key]
-        i = s["inertia_kgm2"]
-        lines.append(f"  {key}:")
-        lines.append(f"    source_bodies: [{s['body'].replace('+', ', ')}]")
-        lines.append(f"    mass_kg: {num(s['mass_kg'])}")
-        lines.append(f"    com_m: {flow(s['com_m'])}")
-        if "com_rel_ankle_m" in s:
-            lines.append("    com_frame: tibia")
-            lines.append(f"    com_rel_ankle_m: {flow(s['com_rel_ankle_m'])}")
-        lines.append(
-            f"    inertia_kgm2: {{ixx: {num(i['ixx'])}, iyy: {num(i['iyy'])}, "
-            f"izz: {num(i['izz'])}}}"
-        )
-    knee = seg["knee_table"]
-    lines += [
-        "joints:",
-        f"  hip_in_pelvis_m: {flow(seg['hip_in_pelvis_m'])}",
-        f"  knee_in_femur_m: {flow(seg['knee_in_femur_m'])}",
-        f"  ankle_in_tibia_m: {flow(seg['ankle_in_tibia_m'])}",
-        "  knee_tibia_origin_in_femur:",
-        f"    knee_flexion_deg: {flow([k[0] for k in knee])}",
-        f"    x_m: {flow([k[1] for k in knee])}",
-        f"    y_m: {flow([k[2] for k in knee])}",
-    ]
-    path.write_text("\n".join(lines) + "\n")
+    try:
+        import_opensim()
+    except CommandError as err:
+        print(f"model data not derived: {err}")
+        return [], True
+    model = read_osim(osim)
+    for kind, text in model_texts(model).items():
+        if kind in BUNDLED_FILES:
+            (out_dir / BUNDLED_FILES[kind]).write_text(text, encoding="utf-8")
+    print(f"Model: {osim.name}, read with OpenSim {model.source.opensim_version}; total mass "
+          f"{model.total_mass_kg:.4f} kg")
+    print(f"Moment-arm signs (ours) over the path's range, hip {hip_range[0]:.0f}.."
+          f"{hip_range[1]:.0f} deg, knee {knee_range[0]:.0f}..{knee_range[1]:.0f} deg:")
+    ok_all = True
+    for name, joint, sign in EXPECTED_ROLES:
+        rmin, rmax = moment_arm_over(model, name, joint,
+                                     *(hip_range if joint == "hip" else knee_range))
+        ok = rmin > 0 if sign > 0 else rmax < 0
+        ok_all &= ok
+        role = "flexor" if sign > 0 else "extensor"
+        print(f"  {name:<11} {joint:<5} {rmin:+.4f} .. {rmax:+.4f} m  "
+              f"expected {role}: {'ok' if ok else 'WRONG'}")
+    return list(BUNDLED_FILES.values()), ok_all
 
 
 # ----------------------------------------------------------------------------------------------
@@ -690,7 +360,7 @@ def write_segments_yaml(path: Path, seg: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--facts", type=Path, default=DEFAULT_REF_DIR / "gait1018_facts.json")
+    parser.add_argument("--osim", type=Path, default=DEFAULT_REF_DIR / "gait10dof18musc.osim")
     parser.add_argument("--motion", type=Path, default=DEFAULT_REF_DIR / "subject01_walk_IK.mot")
     parser.add_argument("--out-dir", type=Path, default=REPO_ROOT / "models")
     parser.add_argument("--harmonics", type=int, default=8, help="Fourier harmonics (default 8)")
@@ -700,7 +370,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--points", type=int, default=100, help="samples per cycle (100)")
     args = parser.parse_args(argv)
 
-    facts = json.loads(args.facts.read_text())
     motion = read_mot(args.motion)
     args.out_dir.mkdir(parents=True, exist_ok=True)
 
@@ -757,49 +426,10 @@ def main(argv: list[str] | None = None) -> int:
         f"hip {jump_vh:.1e}, {jump_dh:.3f}"
     )
 
-    # Muscles
-    sym_note = symmetry_report(facts)
-    table = muscle_table(facts)
-    seg = segment_facts(facts)
-    write_muscles_yaml(args.out_dir / "muscles_gait1018.yaml", table, seg, sym_note)
-    write_segments_yaml(args.out_dir / "segments_gait1018.yaml", seg)
-    print("Symmetry (left vs right):")
-    for line in textwrap.wrap(sym_note, 96):
-        print(f"  {line}")
-    print("Moment-arm consistency max |r + dL/dq| (m), interior sweep points:")
-    for (name, joint), err in moment_arm_consistency(table).items():
-        print(f"  {name:<11} {joint:<5} {err:.5f}")
-    hip_lo, hip_hi = float(hip.min()), float(hip.max())
-    knee_lo, knee_hi = float(knee.min()), float(knee.max())
-    print(
-        f"Moment-arm signs (ours) over the path's range, hip {hip_lo:.0f}..{hip_hi:.0f} deg, "
-        f"knee {knee_lo:.0f}..{knee_hi:.0f} deg:"
-    )
-    expected = [
-        ("iliopsoas", "hip", +1),
-        ("glut_max", "hip", -1),
-        ("rect_fem", "hip", +1),
-        ("hamstrings", "hip", -1),
-        ("vasti", "knee", -1),
-        ("rect_fem", "knee", -1),
-        ("bifemsh", "knee", +1),
-        ("hamstrings", "knee", +1),
-    ]
-    ok_all = True
-    for name, joint, sign in expected:
-        lo, hi = (hip_lo, hip_hi) if joint == "hip" else (knee_lo, knee_hi)
-        rmin, rmax = moment_arm_over(table, name, joint, lo, hi)
-        ok = rmin > 0 if sign > 0 else rmax < 0
-        ok_all &= ok
-        role = "flexor" if sign > 0 else "extensor"
-        print(
-            f"  {name:<11} {joint:<5} {rmin:+.4f} .. {rmax:+.4f} m  "
-            f"expected {role}: {'ok' if ok else 'WRONG'}"
-        )
-    print("Segments:")
-    for line in segment_table_lines(seg):
-        print(f"  {line}")
-    for name in ("reference_path.csv", "muscles_gait1018.yaml", "segments_gait1018.yaml"):
+    # Model data
+    written, ok_all = derive_model(args.osim, args.out_dir, (float(hip.min()), float(hip.max())),
+                                   (float(knee.min()), float(knee.max())))
+    for name in ("reference_path.csv", *written):
         print(f"wrote {args.out_dir / name}")
     if not ok_all or closure > 1e-9 or jump_d > 1.0:
         print("SANITY CHECK FAILED")

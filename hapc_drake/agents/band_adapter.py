@@ -26,4 +26,4 @@ class BandAdapter(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         radius = fes_band_radius(self._r0, self._fitness.Eval(context), self._r_db)
-        discrete_state.get_mutable_vector(0).SetAtIndex(0, radius)
+        discrete_state.get_mutable_value(self._radius)[0] = radius

@@ -5,11 +5,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.gait_fsm import GAIT
-from hapc_drake.agents.ilc_memory import (
-    ACCUMULATOR_INDEX,
-    accumulate,
-    close_ended_cycles,
-)
+from hapc_drake.agents.ilc_memory import ACCUMULATOR_INDEX, accumulate, close_ended_cycles
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.laws.exo_law import critical_damping_coefficient, exo_torques
 from hapc_drake.laws.ilc import update_stiffness
@@ -55,8 +51,8 @@ class ExoController(LeafSystem):
         self._dt = period_s
         tau = 1.0 / (2.0 * np.pi * RATE_FILTER_HZ)
         self._alpha = period_s / (tau + period_s)
-        self._r_db, self._normaliser, self._phi, self._K0 = r_db, normaliser, phi, K0
-        self._limit, self._enabled, self._adaptive = torque_limit, enabled, adaptive
+        self._normaliser, self._phi, self._K0, self._adaptive = normaliser, phi, K0, adaptive
+        self._constants = np.array([r_db, torque_limit, period_s, self._alpha, float(enabled)])
         self._tracking = self.DeclareVectorInputPort("tracking", TRACKING.size)
         self._gait = self.DeclareVectorInputPort("gait", GAIT.size)
         self._r_fesb = self.DeclareVectorInputPort("r_fesb", 1)
@@ -69,32 +65,59 @@ class ExoController(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
-        T, M = EXO_TELEMETRY, EXO_MEMORY
         gait = self._gait.Eval(context)
-        torque = discrete_state.get_mutable_value(self._torque)
         tel = discrete_state.get_mutable_value(self._tel)
         mem = discrete_state.get_mutable_value(self._memory)
-        K, sum_sq, count = tel[T.stiffness], mem[M.sum_sq], mem[M.count]
-        cycle = close_ended_cycles(gait[GAIT.cycle], mem[M.cycles_seen], sum_sq, count,
-                                   gait[GAIT.complete], self._normaliser, tel[T.rms])
-        if cycle is not None and self._adaptive:
-            rms, learn = cycle
+        args = (self._tracking.Eval(context), gait, self._r_fesb.Eval(context),
+                self._constants, self._fes_joints, self._c_cr, tel, mem,
+                discrete_state.get_mutable_value(self._torque))
+        if exo_tick(*args):
+            return
+        # a cycle ended: close it (and learn from it) first, then tick
+        T, M = EXO_TELEMETRY, EXO_MEMORY
+        K = tel[T.stiffness]
+        rms, learn = close_ended_cycles(gait[GAIT.cycle], mem[M.cycles_seen], mem[M.sum_sq],
+                                        mem[M.count], gait[GAIT.complete], self._normaliser,
+                                        tel[T.rms])
+        if self._adaptive:
             K[learn] = update_stiffness(K[learn], rms[learn], self._phi, self._K0)
-        phase = gait[GAIT.phase]
-        exo_tick(self._tracking.Eval(context)[TRACKING.err], int(phase[0]), int(phase[1]),
-                 self._r_fesb.Eval(context)[0], self._r_db, self._fes_joints, self._c_cr,
-                 self._limit, self._dt, self._alpha, self._enabled, K, tel[T.dq_e], sum_sq,
-                 count, mem[M.dq_prev], mem[M.rate], torque)
+        exo_tick(*args)
+
+
+# Parts of the layouts as plain ints, which the compiled tick freezes.
+def _span(layout: VectorLayout, part: str) -> tuple[int, int]:
+    where = layout.parts[part]
+    return where.start, where.stop
+
+
+ERR = _span(TRACKING, "err")
+PHASE, CYCLE = _span(GAIT, "phase"), _span(GAIT, "cycle")
+STIFFNESS, DQ_E = _span(EXO_TELEMETRY, "stiffness"), _span(EXO_TELEMETRY, "dq_e")
+SUM_SQ, COUNT = _span(EXO_MEMORY, "sum_sq"), _span(EXO_MEMORY, "count")
+SEEN, DQ_PREV, RATE = (_span(EXO_MEMORY, p) for p in ("cycles_seen", "dq_prev", "rate"))
+# The controller's scalar constants, in one array (EXO_CONSTANT_NAMES order).
+EXO_CONSTANT_NAMES = ("r_db", "torque_limit", "dt", "alpha", "enabled")
+R_DB, LIMIT, DT, ALPHA, ENABLED = range(len(EXO_CONSTANT_NAMES))
 
 
 @jit
-def exo_tick(err, phase_right, phase_left, r_fesb, r_db, fes_joints, c_cr, limit, dt, alpha,
-             enabled, K, dq_e, sum_sq, count, dq_prev, rate, torque) -> None:
-    """One tick of the exoskeleton controller in place: band per joint, Δq_e and the PD
-    torque, and the ILC accumulation."""
-    band = r_db + fes_joints * (r_fesb - r_db)
-    exo_torques(err, band, K, ACCUMULATOR_INDEX[phase_right, phase_left], c_cr, limit, dt,
-                alpha, dq_prev, rate, dq_e, torque)
+def exo_tick(tracking, gait, r_fesb, constants, fes_joints, c_cr, tel, mem, torque) -> bool:
+    """One tick of the exoskeleton controller in place (layouts TRACKING, GAIT,
+    EXO_TELEMETRY, EXO_MEMORY): band per joint, Δq_e and the PD torque, and the ILC
+    accumulation. Returns False, doing nothing, if the gait FSM counted a cycle end since the
+    last tick (the caller closes that cycle first, then ticks again)."""
+    cycles, seen = gait[CYCLE[0]:CYCLE[1]], mem[SEEN[0]:SEEN[1]]
+    if cycles[0] > seen[0] or cycles[1] > seen[1]:
+        return False
+    phase_right, phase_left = int(gait[PHASE[0]]), int(gait[PHASE[0] + 1])
+    r_db = constants[R_DB]
+    band = r_db + fes_joints * (r_fesb[0] - r_db)
+    dq_e, sum_sq, count = tel[DQ_E[0]:DQ_E[1]], mem[SUM_SQ[0]:SUM_SQ[1]], mem[COUNT[0]:COUNT[1]]
+    exo_torques(tracking[ERR[0]:ERR[1]], band, tel[STIFFNESS[0]:STIFFNESS[1]],
+                ACCUMULATOR_INDEX[phase_right, phase_left], c_cr, constants[LIMIT],
+                constants[DT], constants[ALPHA], mem[DQ_PREV[0]:DQ_PREV[1]],
+                mem[RATE[0]:RATE[1]], dq_e, torque)
     accumulate(sum_sq, count, dq_e, phase_right, phase_left)
-    if not enabled:
+    if constants[ENABLED] < 0.5:
         torque[:] = 0.0
+    return True

@@ -12,9 +12,9 @@ from hapc_drake.laws.dead_zone import dead_zone_all
 from hapc_drake.laws.fes_law import fes_gain, stimulate
 from hapc_drake.laws.ilc import update_gain
 from hapc_drake.laws.jit import jit
-from hapc_drake.laws.muscle_states import MuscleStateModel, muscle_states_step
+from hapc_drake.laws.muscle_states import U_SAT, U_THR, MuscleStateModel, muscle_states_tick
 from hapc_drake.packed import VectorLayout
-from hapc_drake.ports import JOINT_PHASE_SIZE, LEG_OF_JOINT, N_JOINTS, N_LEGS
+from hapc_drake.ports import JOINT_PHASE_SIZE, LEG_OF_JOINT, N_JOINTS, N_LEGS, PHASES
 
 
 def fes_telemetry_layout(k: int) -> VectorLayout:
@@ -55,9 +55,11 @@ class FesController(LeafSystem):
         self._bank, self._k = bank, k
         self._model = MuscleStateModel(bank, period_s, stim_frequency_hz)
         self._K_f = fes_gain(bank.u_thr, bank.u_sat, r_fesb0)
-        self._r_db, self._normaliser, self._phi = r_db, normaliser, phi
-        self._enabled, self._adaptive = enabled, adaptive
+        self._normaliser, self._phi, self._adaptive = normaliser, phi, adaptive
+        self._constants = np.array([r_db, period_s, float(enabled)])
         self.telemetry_layout, self.memory_layout = fes_telemetry_layout(k), fes_memory_layout(k)
+        layouts = {"telemetry": self.telemetry_layout, "memory": self.memory_layout}
+        self._parts = np.array([layouts[v].parts[p].start for v, p in FES_PARTS])
         leg = LEG_OF_JOINT[bank.joint]
         # Index into γ = [stance (k), swing (k)] for every (phase_right, phase_left).
         self._gamma_index = np.array([[np.where(leg == 0, pr, pl) * k + np.arange(k)
@@ -85,35 +87,62 @@ class FesController(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
-        b, m, T, M = self._bank, self._model, self.telemetry_layout, self.memory_layout
+        b, m = self._bank, self._model
         gait = self._gait.Eval(context)
-        pw = discrete_state.get_mutable_value(self._pw)
-        mu = discrete_state.get_mutable_value(self._mu)
         tel = discrete_state.get_mutable_value(self._tel)
         mem = discrete_state.get_mutable_value(self._memory)
-        gamma, sum_sq, count = tel[T.gamma], mem[M.sum_sq], mem[M.count]
-        cycle = close_ended_cycles(gait[GAIT.cycle], mem[M.cycles_seen], sum_sq, count,
-                                   gait[GAIT.complete], self._normaliser, tel[T.rms])
-        if cycle is not None and self._adaptive:
-            self._learn(gamma, *cycle)
-        phase = gait[GAIT.phase]
-        fes_tick(self._tracking.Eval(context)[TRACKING.err], int(phase[0]), int(phase[1]),
-                 self._r_db, self._enabled, b.joint, b.direction, self._gamma_index, self._K_f,
-                 b.u_thr, b.u_sat, b.cap, b.mu_min, b.t_fat, b.t_rec, m.rho, m.dt, m.coef, pw,
-                 mu, tel[T.activation], mem[M.adot], gamma, tel[T.dq_f], sum_sq, count)
+        args = (self._tracking.Eval(context), gait, self._constants, self._parts, b.joint,
+                b.direction, self._gamma_index, self._K_f, b.cap, m.table, m.coef,
+                discrete_state.get_mutable_value(self._pw),
+                discrete_state.get_mutable_value(self._mu), tel, mem)
+        if fes_tick(*args):
+            return
+        # a cycle ended: close it (and learn from it) first, then tick
+        T, M = self.telemetry_layout, self.memory_layout
+        cycle = close_ended_cycles(gait[GAIT.cycle], mem[M.cycles_seen], mem[M.sum_sq],
+                                   mem[M.count], gait[GAIT.complete], self._normaliser,
+                                   tel[T.rms])
+        if self._adaptive:
+            self._learn(tel[T.gamma], *cycle)
+        fes_tick(*args)
+
+
+# What fes_tick reads of its telemetry and memory (sizes k, 2k, joints, entries, legs), by
+# the parts' starts in FES_PARTS order; and its scalar constants in FES_CONSTANT_NAMES order.
+FES_PARTS = (("telemetry", "activation"), ("telemetry", "gamma"), ("telemetry", "dq_f"),
+             ("memory", "adot"), ("memory", "sum_sq"), ("memory", "count"),
+             ("memory", "cycles_seen"))
+A, GAMMA, DQ_F, ADOT, SUM_SQ, COUNT, SEEN = range(len(FES_PARTS))
+FES_CONSTANT_NAMES = ("r_db", "dt", "enabled")
+R_DB, DT, ENABLED = range(len(FES_CONSTANT_NAMES))
+CYCLE0, PHASE0 = GAIT.parts["cycle"].start, GAIT.parts["phase"].start
+ERR0 = TRACKING.parts["err"].start
+N_PHASES = len(PHASES)
 
 
 @jit
-def fes_tick(err, phase_right, phase_left, r_db, enabled, joint, direction, gamma_index, K_f,
-             u_thr, u_sat, cap, mu_min, t_fat, t_rec, rho, dt, coef, pw, mu, a, adot, gamma,
-             dq_f, sum_sq, count) -> None:
-    """One tick of the FES controller in place: Δq_f = dead-zone(ε, r_db), accumulate it for
-    the ILC, stimulate, then advance the estimated activation and fitness with the pulse
-    widths just commanded."""
-    dead_zone_all(err, r_db, dq_f)
+def fes_tick(tracking, gait, constants, parts, joint, direction, gamma_index, K_f, cap, table,
+             coef, pw, mu, tel, mem) -> bool:
+    """One tick of the FES controller in place (layouts TRACKING, GAIT, the telemetry and
+    memory layouts): Δq_f = dead-zone(ε, r_db), accumulate it for the ILC, stimulate, then
+    advance the estimated activation and fitness with the pulse widths just commanded (muscle
+    constants in `table`, MuscleStateModel.table). Returns False, doing nothing, if the gait
+    FSM counted a cycle end since the last tick (the caller closes that cycle first)."""
+    seen = mem[parts[SEEN]:parts[SEEN] + N_LEGS]
+    if gait[CYCLE0] > seen[0] or gait[CYCLE0 + 1] > seen[1]:
+        return False
+    k = pw.shape[0]
+    phase_right, phase_left = int(gait[PHASE0]), int(gait[PHASE0 + 1])
+    dq_f = tel[parts[DQ_F]:parts[DQ_F] + N_JOINTS]
+    sum_sq = mem[parts[SUM_SQ]:parts[SUM_SQ] + JOINT_PHASE_SIZE]
+    count = mem[parts[COUNT]:parts[COUNT] + JOINT_PHASE_SIZE]
+    gamma = tel[parts[GAMMA]:parts[GAMMA] + N_PHASES * k]  # [stance (k), swing (k)]
+    dead_zone_all(tracking[ERR0:ERR0 + N_JOINTS], constants[R_DB], dq_f)
     accumulate(sum_sq, count, dq_f, phase_right, phase_left)
     pw[:] = 0.0
-    if enabled:
+    if constants[ENABLED] > 0.5:
         stimulate(dq_f, joint, direction, mu, gamma, gamma_index[phase_right, phase_left],
-                  K_f, u_thr, u_sat, cap, pw)
-    muscle_states_step(a, adot, mu, pw, u_thr, u_sat, mu_min, t_fat, t_rec, rho, dt, coef)
+                  K_f, table[U_THR], table[U_SAT], cap, pw)
+    muscle_states_tick(tel[parts[A]:parts[A] + k], mem[parts[ADOT]:parts[ADOT] + k], mu, pw,
+                       table, constants[DT], coef)
+    return True

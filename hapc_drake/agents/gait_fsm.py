@@ -4,6 +4,7 @@ from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.laws.gait_phase import gait_step
+from hapc_drake.laws.jit import jit
 from hapc_drake.packed import VectorLayout
 from hapc_drake.ports import N_LEGS, PHASES
 
@@ -37,9 +38,22 @@ class GaitFSM(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
-        gait = discrete_state.get_mutable_value(self._gait)
-        memory = discrete_state.get_mutable_value(self._memory)
-        gait_step(self._tracking.Eval(context)[TRACKING.progress], self._stance,
-                  gait[GAIT.phase], gait[GAIT.cycle], gait[GAIT.complete],
-                  memory[GAIT_MEMORY.s_prev], memory[GAIT_MEMORY.armed],
-                  memory[GAIT_MEMORY.entered])
+        fsm_tick(self._tracking.Eval(context)[TRACKING.progress], self._stance,
+                 discrete_state.get_mutable_value(self._gait),
+                 discrete_state.get_mutable_value(self._memory))
+
+
+# The layouts' parts as plain ints, which the compiled tick freezes.
+_PHASE, _CYCLE, _COMPLETE = (GAIT.parts[p] for p in ("phase", "cycle", "complete"))
+_S_PREV, _ARMED, _ENTERED = (GAIT_MEMORY.parts[p] for p in ("s_prev", "armed", "entered"))
+P0, P1, C0, C1, F0, F1 = (_PHASE.start, _PHASE.stop, _CYCLE.start, _CYCLE.stop,
+                          _COMPLETE.start, _COMPLETE.stop)
+S0, S1, A0, A1, E0, E1 = (_S_PREV.start, _S_PREV.stop, _ARMED.start, _ARMED.stop,
+                          _ENTERED.start, _ENTERED.stop)
+
+
+@jit
+def fsm_tick(s, stance_fraction, gait, memory) -> None:
+    """`gait_step` on the FSM's output (layout GAIT) and memory (GAIT_MEMORY) in place."""
+    gait_step(s, stance_fraction, gait[P0:P1], gait[C0:C1], gait[F0:F1], memory[S0:S1],
+              memory[A0:A1], memory[E0:E1])

@@ -63,7 +63,7 @@ def close_ended_cycles(cycles: np.ndarray, seen: np.ndarray, sum_sq: np.ndarray,
     since `seen`, close those legs' cycles (`close_cycles`), report their RMS in `rms_tel`
     and remember the counts; returns (rms, entries to learn from), or None if no cycle
     ended."""
-    if cycles[0] <= seen[0] and cycles[1] <= seen[1]:  # every tick: keep it to two compares
+    if cycles[0] <= seen[0] and cycles[1] <= seen[1]:
         return None
     ended = legs_that_ended(cycles, seen)
     rms, closed, learn = close_cycles(sum_sq, count, ended, complete, normaliser)

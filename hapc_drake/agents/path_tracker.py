@@ -4,23 +4,29 @@ eq. 1), the path error and the gait progress of each leg."""
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from hapc_drake.laws.path_projection import PathProjector
+from hapc_drake.laws.jit import jit
+from hapc_drake.laws.path_projection import PathProjector, track_legs
 from hapc_drake.packed import VectorLayout
 from hapc_drake.ports import N_JOINTS, N_LEGS
 
-# The `tracking` output (and `tracking.log`, where progress < 0 means no tick yet).
+# The `tracking` output, and the controller's hold of it (the value of the last tick).
 TRACKING = VectorLayout(
     "tracking",
     ref=N_JOINTS,  # reference point q_ref (rad)
     err=N_JOINTS,  # path error ε = q_ref − q_act (rad)
     progress=N_LEGS,  # s per leg in [0, 1)
+    valid=1,  # 1 in every output; 0 in the hold before the first tick (no previous point)
 )
+# The layout's parts as plain ints, which the compiled tick freezes.
+REF0, ERR0, PROGRESS0, VALID = (TRACKING.parts[p].start
+                                for p in ("ref", "err", "progress", "valid"))
 
 
 class PathTracker(LeafSystem):
-    """Input joint.position (rad); output `tracking` (layout TRACKING), computed
-    once per tick from the current joints; state output `tracking.log` holds the value the
-    controllers used at the last tick (for logging without recomputation).
+    """Inputs joint.position (rad) and `tracking.previous` (layout TRACKING: the last tick's
+    output, held by the controller); output `tracking` (layout TRACKING), computed once per
+    tick from the current joints. The tracker keeps no state of its own: its memory is the
+    hold (hapc_drake.controller.diagram).
 
     The reference point is the closest point of the whole path. Where the path nearly meets
     itself, two branches can be about as close: a branch within `tie` (rad) of the closest
@@ -28,23 +34,26 @@ class PathTracker(LeafSystem):
     reference, so it does not flicker between branches.
     """
 
-    def __init__(self, path_points: np.ndarray, period_s: float, tie: float):
+    def __init__(self, path_points: np.ndarray, tie: float):
         super().__init__()
         self._projector = PathProjector(path_points, tie)
         self._q = self.DeclareVectorInputPort("joint.position", N_JOINTS)
-        self._log = self.DeclareDiscreteState(TRACKING.pack(progress=-1.0))
-        self._out = self.DeclareVectorOutputPort(
-            "tracking", BasicVector(TRACKING.size), self._calc_tracking,
-            {self.xd_ticket(), self.all_input_ports_ticket()},
-        )
-        self.DeclareStateOutputPort("tracking.log", self._log)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._remember)
+        self._previous = self.DeclareVectorInputPort("tracking.previous", TRACKING.size)
+        self.DeclareVectorOutputPort("tracking", BasicVector(TRACKING.size), self._calc,
+                                     {self.all_input_ports_ticket()})
 
-    def _calc_tracking(self, context, output) -> None:
-        previous = context.get_discrete_state(self._log).get_value()[TRACKING.progress]
-        y = output.get_mutable_value()
-        self._projector.track(self._q.Eval(context), previous, y[TRACKING.ref],
-                              y[TRACKING.err], y[TRACKING.progress])
+    def _calc(self, context, output) -> None:
+        track_tick(self._q.Eval(context), self._previous.Eval(context),
+                   *self._projector.kernel_arguments, output.get_mutable_value())
 
-    def _remember(self, context, discrete_state) -> None:
-        discrete_state.get_mutable_value(self._log)[:] = self._out.Eval(context)
+
+@jit
+def track_tick(q, previous, x, y, dx, dy, inv_len_sq, tie, t, d, out) -> None:
+    """`track_legs` into `out` (layout TRACKING), continuing from the previous output's
+    progress where it is valid."""
+    s_prev = np.full(N_LEGS, -1.0)
+    if previous[VALID] > 0.5:
+        s_prev[:] = previous[PROGRESS0:PROGRESS0 + N_LEGS]
+    track_legs(q, s_prev, x, y, dx, dy, inv_len_sq, tie, t, d, out[REF0:REF0 + N_JOINTS],
+               out[ERR0:ERR0 + N_JOINTS], out[PROGRESS0:PROGRESS0 + N_LEGS])
+    out[VALID] = 1.0

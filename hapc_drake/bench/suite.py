@@ -1,6 +1,7 @@
 """`hapc bench`: the speed cases — the 64-cycle HAPC scenario, a 10-minute pilot run, the
-controller's cost per 100 Hz tick, the parallel comparison, and the OpenSim peer — with the
-accuracy of the fast configuration against a tight reference run."""
+controller's cost per 100 Hz tick, the parallel comparison, sweeps, and the OpenSim peer — each
+simulation case read against the machine's floor measured beside it, and with its headline
+metrics' deviation from the converged reference plant."""
 
 import dataclasses
 import os
@@ -15,7 +16,10 @@ import numpy as np
 
 from hapc_drake.config.scenario import LoadedScenario, load_scenario
 
-REFERENCE_TIME_STEP_S = 0.001  # the tight reference for the plant's 10 ms step
+# Reading speed against the machine: the floor measured beside each run, and the ×
+# real time a run's cost in floors gives at this machine's quiet floor (README: Performance).
+FLOOR_TICKS_PER_RUN = 1000
+NOMINAL_FLOOR_US = 25.0
 
 
 def machine() -> dict:
@@ -31,41 +35,60 @@ def machine() -> dict:
             "platform": platform.platform()}
 
 
-def with_time_step(loaded: LoadedScenario, time_step_s: float) -> LoadedScenario:
-    """The same scenario with another plant step."""
-    plant = dataclasses.replace(loaded.scenario.plant, time_step_s=time_step_s)
-    return dataclasses.replace(loaded, scenario=dataclasses.replace(loaded.scenario,
-                                                                    plant=plant))
-
-
 def case_scenario(name: str, loaded: LoadedScenario, repeats: int,
                   duration_s: float | None = None, reference: bool = True) -> dict:
     """Median wall time of the simulation alone (start-up excluded) over `repeats` runs, and
-    the deviation from the same run with a 1 ms plant step (max joint angle, final μ)."""
-    from hapc_drake.results.tables import align
+    the headline metrics' deviation from the same run with the converged reference plant
+    (hapc_drake.bench.accuracy)."""
     from hapc_drake.sim.simulate import simulate
 
-    k = len(loaded.scenario.channels)
-    runs = [simulate(loaded, duration_s=duration_s) for _ in range(repeats)]
+    runs, floors = [], []
+    for _ in range(repeats):  # the floor just before and after each run: the machine then
+        before = case_floor(FLOOR_TICKS_PER_RUN)["per_tick_us"]
+        runs.append(simulate(loaded, duration_s=duration_s))
+        floors.append(0.5 * (before + case_floor(FLOOR_TICKS_PER_RUN)["per_tick_us"]))
     walls = [r.wall_s["simulate"] for r in runs]
     simulated = runs[0].wall_s["simulated"]
+    ticks = simulated * loaded.scenario.controller.rate_hz
+    in_floors = statistics.median(w / ticks * 1e6 / f for w, f in zip(walls, floors,
+                                                                         strict=True))
     case = {"name": name, "wall_s_median": statistics.median(walls), "wall_s_runs": walls,
             "simulated_s": simulated, "realtime_factor": simulated / statistics.median(walls),
-            "startup_s": statistics.median(r.wall_s["build"] for r in runs)}
+            "startup_s": statistics.median(r.wall_s["build"] for r in runs),
+            "floor_us_runs": floors, "per_tick_floors": in_floors,
+            "realtime_factor_at_nominal_floor": 1e6 / (in_floors * NOMINAL_FLOOR_US *
+                                                       loaded.scenario.controller.rate_hz)}
     if reference:
-        fast = align(runs[0], k)
-        tight = align(simulate(with_time_step(loaded, REFERENCE_TIME_STEP_S),
-                               duration_s=duration_s), k)
-        n = min(len(fast.q), len(tight.q))
-        case["max_error_vs_reference"] = {
-            "reference_time_step_s": REFERENCE_TIME_STEP_S,
-            "max_joint_angle_deg": float(np.rad2deg(np.abs(fast.q[:n] - tight.q[:n]).max())),
-            "rms_joint_angle_deg": float(np.rad2deg(np.sqrt(np.mean((fast.q[:n] -
-                                                                     tight.q[:n]) ** 2)))),
-            "final_fitness_abs": float(np.abs(fast.fitness[n - 1] - tight.fitness[n - 1]).max())
-            if k else 0.0,
-        }
+        case["accuracy_vs_reference"] = accuracy_vs_reference(loaded, runs[0], duration_s)
     return case
+
+
+def accuracy_vs_reference(loaded: LoadedScenario, log, duration_s: float | None) -> dict:
+    """Every headline metric of `log` (a run of `loaded`) against the reference plant's run."""
+    from hapc_drake.bench.accuracy import (
+        REFERENCE_PLANT,
+        TOLERANCE,
+        deviations,
+        headline_metrics,
+        with_plant,
+    )
+    from hapc_drake.results.tables import align, summary
+    from hapc_drake.sim.simulate import simulate
+
+    def metrics(case: LoadedScenario, run) -> dict[str, float]:
+        return headline_metrics(summary(align(run, len(case.scenario.channels)), case,
+                                        run.wall_s))
+
+    reference = with_plant(loaded, REFERENCE_PLANT)
+    devs = deviations(metrics(loaded, log),
+                      metrics(reference, simulate(reference, duration_s=duration_s)))
+    worst = max(devs, key=lambda d: abs(d.relative) if not d.ok else
+                min(abs(d.relative), TOLERANCE))
+    return {"reference_plant": dataclasses.asdict(REFERENCE_PLANT), "tolerance": TOLERANCE,
+            "all_within": all(d.ok for d in devs), "metrics": len(devs),
+            "worst": {"name": worst.name, "relative": worst.relative},
+            "deviations": {d.name: {"value": d.value, "reference": d.reference,
+                                    "relative": d.relative, "within": d.ok} for d in devs}}
 
 
 def case_controller_tick(loaded: LoadedScenario, seconds: float) -> dict:
@@ -104,8 +127,9 @@ def case_controller_tick(loaded: LoadedScenario, seconds: float) -> dict:
 
 def case_floor(ticks: int = 2000) -> dict:
     """Calibration: seven trivial Python LeafSystems with one 100 Hz update each (Eval an
-    input, write a state) — the framework's floor per tick on this machine at this moment,
-    to read the other figures against (shared machines vary)."""
+    input, write a state) — the framework's floor per tick on this machine at this moment
+    (median over blocks of 100 ticks), to read the other figures against (shared machines
+    vary)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
     from pydrake.systems.primitives import ConstantVectorSource
@@ -127,9 +151,12 @@ def case_floor(ticks: int = 2000) -> dict:
         builder.Connect(source.get_output_port(), builder.AddSystem(Trivial()).u)
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(0.01)
-    started = time.perf_counter()
-    simulator.AdvanceTo(0.01 * (ticks + 1))
-    per_tick = (time.perf_counter() - started) / ticks * 1e6
+    block, blocks = 100, []  # the median of blocks: one machine stall does not move it
+    for _ in range(max(1, ticks // block)):
+        started = time.perf_counter()
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.01 * block)
+        blocks.append((time.perf_counter() - started) / block * 1e6)
+    per_tick = statistics.median(blocks)
     return {"name": "drake_python_floor", "per_tick_us": per_tick,
             "wall_s_median": per_tick * 1e-6 * ticks}
 
@@ -243,8 +270,7 @@ def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> di
     cases.append(case_scenario("hapc_high_low_error", hle, 1 if quick else 5, duration))
     say("case pilot_experiment_10min ...")
     pilot = load_scenario("pilot_experiment")
-    cases.append(case_scenario("pilot_experiment_10min", pilot, 1, 60.0 if quick else None,
-                               reference=False))
+    cases.append(case_scenario("pilot_experiment_10min", pilot, 1, 60.0 if quick else None))
     say("case controller_tick ...")
     cases.append(case_controller_tick(hle, 10.0 if quick else 60.0))
     say("case comparison_parallel ...")
@@ -282,10 +308,16 @@ def table(result: dict) -> str:
             continue
 
         notes = []
-        if "max_error_vs_reference" in c:
-            e = c["max_error_vs_reference"]
-            notes.append(f"vs 1 ms: max {e['max_joint_angle_deg']:.2f}°, "
-                         f"rms {e['rms_joint_angle_deg']:.2f}°, μ {e['final_fitness_abs']:.4f}")
+        if "per_tick_floors" in c:
+            notes.append(f"{c['per_tick_floors']:.2f} floors/tick = "
+                         f"{c['realtime_factor_at_nominal_floor']:.0f}× at a "
+                         f"{NOMINAL_FLOOR_US:g} µs floor")
+        if "accuracy_vs_reference" in c:
+            a = c["accuracy_vs_reference"]
+            verdict = (f"all {a['metrics']} within {100 * a['tolerance']:g} %" if a["all_within"]
+                       else "NOT all within " f"{100 * a['tolerance']:g} %")
+            notes.append(f"vs reference: {verdict}, worst {a['worst']['name']} "
+                         f"{100 * a['worst']['relative']:+.2f} %")
         if "speedup" in c:
             notes.append(f"{c['jobs']} jobs: speed-up {c['speedup']:.2f}x "
                          f"(serial {c['wall_s_serial']:.1f} s)")

@@ -1,17 +1,21 @@
 """The simulated body: the sagittal two-leg gait1018-derived model with H3-like exoskeleton
-links, scaled to the subject, as a Drake MultibodyPlant with the pelvis fixed."""
+links, scaled to the subject (or the subject's own imported model), as a Drake MultibodyPlant
+with the pelvis fixed."""
 
 import functools
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from hapc_drake.config.data_files import models_dir
-from hapc_drake.config.scenario import PlantConfig
+from hapc_drake.config.model_folder import SDF_FILE
+from hapc_drake.config.scenario import ERROR_CONTROLLED, PlantConfig
 from hapc_drake.config.subject import Subject
 from hapc_drake.ports import JOINT_NAMES
 
@@ -31,7 +35,10 @@ def _scale_pose(element: ET.Element, length: float) -> None:
 
 def scaled_model_sdf(subject: Subject) -> str:
     """The model's SDFormat text scaled to the subject: lengths by height, human segment masses
-    by body mass (inertias by mass·length²); exoskeleton links keep their own masses."""
+    by body mass (inertias by mass·length²); exoskeleton links keep their own masses. A subject
+    with its own model (`hapc model import`) gets that model's text as it is."""
+    if subject.model:
+        return (Path(subject.model) / SDF_FILE).read_text(encoding="utf-8")
     length = subject.height_m / REFERENCE_HEIGHT_M
     mass = subject.mass_kg / REFERENCE_MASS_KG
     root = ET.parse(models_dir() / MODEL_FILE).getroot()
@@ -81,22 +88,58 @@ def joint_limits(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=8)
-def _model(mass_kg: float, height_m: float):
+def _model(mass_kg: float, height_m: float, model: str):
     builder = DiagramBuilder()
-    plant = add_leg_plant(builder, Subject(mass_kg=mass_kg, height_m=height_m), PlantConfig())
+    subject = Subject(mass_kg=mass_kg, height_m=height_m, model=model)
+    plant = add_leg_plant(builder, subject, PlantConfig())
     return plant, plant.CreateDefaultContext()
 
 
 def model_for_computations(subject: Subject):
     """A (plant, context) of the subject's leg + exo model for computations (mass matrix,
-    inverse dynamics), built once per body size; callers set the state they need."""
-    return _model(subject.mass_kg, subject.height_m)
+    inverse dynamics), built once per body size and model; callers set the state they need."""
+    return _model(subject.mass_kg, subject.height_m, subject.model)
+
+
+def _mass_matrix(subject: Subject, q: np.ndarray) -> np.ndarray:
+    """The mass matrix (kg·m²) of the subject's leg + exo model at joint angles q (rad, at
+    rest), rows and columns in JOINT_NAMES order."""
+    plant, context = model_for_computations(subject)
+    q_index, v_index = joint_index_maps(plant)
+    x = np.zeros(plant.num_multibody_states())
+    x[q_index] = q
+    plant.SetPositionsAndVelocities(context, x)
+    return plant.CalcMassMatrix(context)[np.ix_(v_index, v_index)]
 
 
 def joint_inertias(subject: Subject) -> np.ndarray:
-    """Inertia (kg·m²) each joint moves with the leg straight: the mass matrix diagonal of the
-    subject's leg + exo model, used to set the exoskeleton's critical damping."""
-    plant, context = model_for_computations(subject)
-    plant.SetPositionsAndVelocities(context, np.zeros(plant.num_multibody_states()))
-    _, v_index = joint_index_maps(plant)
-    return np.diag(plant.CalcMassMatrix(context))[v_index].copy()
+    """Inertia (kg·m²) each joint moves with the leg straight and the other joints held: the
+    mass matrix diagonal, used to set the exoskeleton's critical damping."""
+    return np.diag(_mass_matrix(subject, np.zeros(len(JOINT_NAMES)))).copy()
+
+
+def stop_inertias(subject: Subject, plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
+    """Apparent inertia (kg·m², 1/diag(M⁻¹): a torque at one joint also swings the others)
+    of each joint at its lower and at its upper limit, the other joints at 0, for the end
+    stops. A knee's depends on its own angle only; a hip's grows as the knee bends, so the
+    straight knee gives the smallest, the safe side for the stops."""
+    lower, upper = joint_limits(plant)
+    out = []
+    for limits in (lower, upper):
+        values = np.empty(len(JOINT_NAMES))
+        for j in range(len(JOINT_NAMES)):
+            q = np.zeros(len(JOINT_NAMES))
+            q[j] = limits[j]
+            values[j] = 1.0 / np.linalg.inv(_mass_matrix(subject, q))[j, j]
+        out.append(values)
+    return out[0], out[1]
+
+
+def apply_integrator(simulator: Simulator, config: PlantConfig) -> None:
+    """Integrate a continuous plant as `config` says (a discrete plant needs no integrator)."""
+    if config.time_step_s > 0.0:
+        return
+    ApplySimulatorConfig(SimulatorConfig(
+        integration_scheme=config.integrator, max_step_size=config.max_step_s,
+        accuracy=config.accuracy, use_error_control=config.integrator in ERROR_CONTROLLED),
+        simulator)

@@ -267,10 +267,20 @@ def subject_argument(parser: argparse.ArgumentParser) -> None:
                         "stay the scenario's true_muscle_overrides")
 
 
+def animation_argument(parser: argparse.ArgumentParser) -> None:
+    """--no-animation (args.animation False), shared by every command that writes a results
+    folder's animation.html."""
+    parser.add_argument("--no-animation", dest="animation", action="store_false",
+                        help="do not write animation.html (the run in the browser, ~1 MB and "
+                        "~0.1 s per 10 s of run)")
+
+
 def results_folder_arguments(parser: argparse.ArgumentParser, default: str) -> None:
-    """--out, --force and --quiet, shared by the commands that write a results folder."""
+    """--out, --force, --quiet and --no-animation, shared by the commands that write a results
+    folder."""
     parser.add_argument("--out", type=Path, default=None,
                         help=f"results folder (default: {default}); must be new or empty")
     parser.add_argument("--force", action="store_true",
                         help="if --out exists and is not empty, rename it aside and continue")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
+    animation_argument(parser)

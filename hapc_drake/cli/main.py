@@ -1,25 +1,29 @@
 """The `hapc` command line: assembles the commands each concern declares (simulate, compare,
-sweep, rig, report, bench, scenarios, protocol identify, identify) and turns their errors into
-one line and exit code 2."""
+sweep, rig, report, plot, replay, bench, scenarios, protocol identify, identify, model import)
+and turns their errors into one line and exit code 2."""
 
 import argparse
 import sys
 import typing
 
 from hapc_drake import __version__
+from hapc_drake.animation import command as animation_command
 from hapc_drake.bench import command as bench_command
 from hapc_drake.cli.common import CommandError, UsageError
 from hapc_drake.comparison import command as comparison_command
 from hapc_drake.config import command as config_command
 from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.identification import command as identification_command
+from hapc_drake.model_import import command as model_import_command
+from hapc_drake.results import command as results_command
 from hapc_drake.rig import command as rig_command
 from hapc_drake.sim import command as sim_command
 from hapc_drake.sim.errors import SimulationDivergedError
 from hapc_drake.sweep import command as sweep_command
 
-COMMANDS = (sim_command, comparison_command, sweep_command, rig_command, bench_command,
-            config_command, identification_command)
+COMMANDS = (sim_command, comparison_command, sweep_command, rig_command, results_command,
+            animation_command, bench_command, config_command, identification_command,
+            model_import_command)
 
 
 class HapcParser(argparse.ArgumentParser):

@@ -123,7 +123,8 @@ def _compare(args: argparse.Namespace, received: list[int]) -> int:
     try:
         summaries = run_variants(
             str(loaded.scenario_file), s.variants, out, jobs, progress.show,
-            subject=None if args.subject is None else str(loaded.subject_file))
+            subject=None if args.subject is None else str(loaded.subject_file),
+            animation=args.animation)
     except Interrupted as stopped:
         progress.end()
         status = f"interrupted by {_signal_name(received)}: {stopped}"

@@ -86,10 +86,11 @@ def variant_scenario(loaded: LoadedScenario, variant: str) -> LoadedScenario:
 
 
 def run_variant(scenario: str, variant: str, out: Path, progress=None,
-                subject: str | None = None) -> dict:
-    """Simulate one variant and write its results folder, marked INCOMPLETE until every file
-    is written; returns its summary. `progress`, when given, is a queue receiving (variant,
-    fraction done); `subject` replaces the scenario's."""
+                subject: str | None = None, animation: bool = True) -> dict:
+    """Simulate one variant and write its results folder (with animation.html unless not
+    `animation`), marked INCOMPLETE until every file is written; returns its summary.
+    `progress`, when given, is a queue receiving (variant, fraction done); `subject` replaces
+    the scenario's."""
     from hapc_drake.results.plots import write_figures  # deferred: workers import what they use
     from hapc_drake.results.tables import align, write_results
     from hapc_drake.sim.simulate import simulate
@@ -105,7 +106,12 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None,
         raise FileExistsError(f"{out}: exists; a variant's folder must be new")
     claim_out(out, variant, False, f"hapc compare (variant {variant})")
     summary = write_results(out, loaded, log)
-    write_figures(out, align(log, len(loaded.scenario.channels)), loaded)
+    ticks = align(log, len(loaded.scenario.channels))
+    write_figures(out, ticks, loaded)
+    if animation:
+        from hapc_drake.animation.recording import write_animation
+
+        write_animation(out, ticks, loaded)
     mark_complete(out)
     report(1.0)
     return summary
@@ -131,7 +137,8 @@ def _exit_with_parent(parent: int) -> None:
     os._exit(ORPHANED_EXIT)
 
 
-def _work(conn: Connection, parent: int, scenario: str, out: Path, subject: str | None) -> None:
+def _work(conn: Connection, parent: int, scenario: str, out: Path, subject: str | None,
+          animation: bool) -> None:
     """A worker process: runs the variants the main process sends until it sends None (or goes
     away), answering each with its summary, or its traceback and then exiting."""
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
@@ -139,7 +146,8 @@ def _work(conn: Connection, parent: int, scenario: str, out: Path, subject: str 
     try:
         while (variant := conn.recv()) is not None:
             try:
-                summary = run_variant(scenario, variant, out / variant, progress, subject)
+                summary = run_variant(scenario, variant, out / variant, progress, subject,
+                                      animation)
             except SimulationDivergedError as err:  # the scenario's fault: said in one line
                 conn.send(("diverged", variant, str(err)))
             except Exception:
@@ -181,11 +189,11 @@ class _Worker:
 
 
 def _start(context: multiprocessing.context.BaseContext, scenario: str, out: Path,
-           subject: str | None) -> _Worker:
+           subject: str | None, animation: bool) -> _Worker:
     """A new worker (daemonic: multiprocessing ends it too if the main process exits)."""
     ours, theirs = context.Pipe()
-    process = context.Process(target=_work, args=(theirs, os.getpid(), scenario, out, subject),
-                              daemon=True)
+    process = context.Process(target=_work, args=(theirs, os.getpid(), scenario, out, subject,
+                                                  animation), daemon=True)
     with _sigint_ignored():
         process.start()
     theirs.close()
@@ -249,12 +257,13 @@ def _mark_stopped(out: Path, variants: list[str], why: str) -> list[str]:
 
 def run_variants(scenario: str, variants: list[str], out: Path, jobs: int | None = None,
                  on_progress: Callable[[dict[str, float]], None] | None = None,
-                 subject: str | None = None) -> dict[str, dict]:
+                 subject: str | None = None, animation: bool = True) -> dict[str, dict]:
     """Run `variants` of `scenario` in `worker_count(jobs, ...)` worker processes into
-    out/<variant>/ (`subject` replacing the scenario's); returns the summaries by variant (in
-    the order given). On a KeyboardInterrupt the workers are stopped and `Interrupted` raised;
-    a failed variant stops the others and raises VariantError; either way the folders of the
-    variants cut short keep their INCOMPLETE marker."""
+    out/<variant>/ (`subject` replacing the scenario's; animation.html unless not `animation`);
+    returns the summaries by variant (in the order given). On a KeyboardInterrupt the workers
+    are stopped and `Interrupted` raised; a failed variant stops the others and raises
+    VariantError; either way the folders of the variants cut short keep their INCOMPLETE
+    marker."""
     context = multiprocessing.get_context("spawn")  # fresh interpreters: nothing inherited
     fractions = dict.fromkeys(variants, 0.0)
     summaries: dict[str, dict] = {}
@@ -262,7 +271,7 @@ def run_variants(scenario: str, variants: list[str], out: Path, jobs: int | None
     workers: list[_Worker] = []
     try:
         for _ in range(worker_count(jobs, len(variants))):
-            workers.append(_start(context, scenario, out, subject))
+            workers.append(_start(context, scenario, out, subject, animation))
         for w in workers:
             w.give(todo)
         while len(summaries) < len(variants):

@@ -1,6 +1,6 @@
 """Compare controller variants run on the same subject and behaviour: the paper's metrics per
 variant normalised to HAPC = 1 (Fig. 4), and the HPC → HAPC changes per joint and leg (Fig. 6).
-Pure functions over the runs' summaries, plus writers for the comparison files."""
+Pure functions over the runs' summaries, plus writers and a reader of the comparison files."""
 
 import csv
 import json
@@ -15,6 +15,7 @@ REFERENCE = "HAPC"
 METRICS = ("rms_tracking_error_deg", "rms_exo_torque_nm", "rms_stimulation_us", "mean_fatigue")
 SHORT = {"rms_tracking_error_deg": "error", "rms_exo_torque_nm": "exo",
          "rms_stimulation_us": "stim", "mean_fatigue": "fatigue"}
+MD_TITLE = "# Controller comparison: "  # comparison.md's first line, before the scenario name
 LABEL = {"error": "tracking error", "exo": "robotic assistance", "stim": "FES", "fatigue":
          "muscle fatigue"}
 
@@ -117,7 +118,7 @@ def write_comparison(out: Path, table: list[dict], changes: list[dict] | None,
     (out / "comparison.json").write_text(json.dumps(
         {"scenario": scenario_name, "reference": REFERENCE, "variants": table,
          "hpc_to_hapc_percent": changes}, indent=2) + "\n")
-    lines = [f"# Controller comparison: {scenario_name}", "",
+    lines = [f"{MD_TITLE}{scenario_name}", "",
              f"Whole-run metrics, normalised to {REFERENCE} = 1 (value in brackets).", "",
              "| variant | tracking error | robotic assistance | FES | fatigue | sum |",
              "|---|---|---|---|---|---|"]
@@ -144,3 +145,46 @@ def write_comparison(out: Path, table: list[dict], changes: list[dict] | None,
             lines.append(f"| {c['joint']} | {c['quantity']} | {_fmt(c['right'])} | "
                          f"{_fmt(c['left'])} | {_fmt(c['mean'])} | {_fmt(paper)} |")
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
+
+
+def _cell_value(text: str) -> float | str | None:
+    """A comparison.csv cell: a number, empty (None) or a label."""
+    if text == "":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_comparison(folder: Path) -> tuple[str | None, list[dict], str]:
+    """A comparison folder's scenario name (None if not recorded) and table (one row per
+    variant, as `normalised_table`), from comparison.json or else comparison.csv, and the file
+    read. Raises ValueError naming the files if neither holds a table."""
+    try:
+        data = json.loads((folder / "comparison.json").read_text(encoding="utf-8"))
+        table = data["variants"]
+        if isinstance(table, list) and table and all(isinstance(r, dict) for r in table):
+            name = data.get("scenario")
+            return (name if isinstance(name, str) else None), table, "comparison.json"
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    try:
+        with (folder / "comparison.csv").open(newline="", encoding="utf-8") as f:
+            table = [{k: _cell_value(v or "") for k, v in row.items() if k is not None}
+                     for row in csv.DictReader(f)]
+    except (OSError, UnicodeDecodeError, csv.Error):
+        table = []
+    if not table:
+        raise ValueError(f"{folder}: neither comparison.json nor comparison.csv holds a "
+                         "comparison table")
+    return _name_in_markdown(folder / "comparison.md"), table, "comparison.csv"
+
+
+def _name_in_markdown(file: Path) -> str | None:
+    """The scenario name in comparison.md's title line, None if it has none."""
+    try:
+        first = file.read_text(encoding="utf-8").partition("\n")[0]
+    except (OSError, UnicodeDecodeError):
+        return None
+    return (first.removeprefix(MD_TITLE) or None) if first.startswith(MD_TITLE) else None

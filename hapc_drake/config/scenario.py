@@ -75,12 +75,27 @@ class HumanConfig:
     behaviours: list[Behaviour] = dc.field(default_factory=list)
 
 
+INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5")  # Drake's integration schemes
+ERROR_CONTROLLED = ("runge_kutta3", "runge_kutta5")  # the others step at max_step_s
+MIN_DISCRETE_STEP_S = 1e-4
+
+
 @dc.dataclass
 class PlantConfig:
-    """Numerical settings of the simulated plant."""
+    """Numerical settings of the simulated plant.
 
-    time_step_s: float = ranged(0.01, 1e-4, 0.01, "s")
+    time_step_s 0 (the default): a continuous plant, integrated between controller ticks by
+    `integrator` (runge_kutta2 at fixed steps of `max_step_s`; the error-controlled ones to
+    `accuracy`, never stepping over `max_step_s`), its joint limits held by the end stops
+    (hapc_drake.body.joint_stops). time_step_s > 0: a discrete plant stepped by Drake's
+    `discrete_solver`, which enforces the joint limits itself.
+    """
+
+    time_step_s: float = ranged(0.0, 0.0, 0.01, "s (0: continuous)")
     discrete_solver: str = "sap"
+    integrator: str = "runge_kutta2"
+    max_step_s: float = ranged(0.01, 1e-5, 0.01, "s")
+    accuracy: float = ranged(1e-3, 1e-10, 0.1, "(relative; error-controlled integrators)")
 
 
 @dc.dataclass
@@ -231,10 +246,16 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
             h.at(f"behaviours[{i}].deviations[{j}]").one_of(d, "joint", JOINTS)
     p = check.at("plant")
     p.one_of(s.plant, "discrete_solver", ("sap", "tamsi"))
-    ratio = (1.0 / s.controller.rate_hz) / s.plant.time_step_s
-    p.require(abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1, "time_step_s",
-              f"an integer fraction of the controller period ({1e3 / s.controller.rate_hz:g} ms)",
-              s.plant.time_step_s)
+    p.one_of(s.plant, "integrator", INTEGRATORS)
+    tick_ms = 1e3 / s.controller.rate_hz
+    p.require(s.plant.max_step_s <= 1e-3 * tick_ms + 1e-12, "max_step_s",
+              f"at most the controller period ({tick_ms:g} ms)", s.plant.max_step_s)
+    if s.plant.time_step_s != 0.0:
+        ratio = 1e-3 * tick_ms / s.plant.time_step_s
+        p.require(s.plant.time_step_s >= MIN_DISCRETE_STEP_S and abs(ratio - round(ratio)) < 1e-9
+                  and round(ratio) >= 1, "time_step_s",
+                  f"0 (continuous) or an integer fraction of the controller period ({tick_ms:g} "
+                  f"ms) of at least {MIN_DISCRETE_STEP_S:g} s", s.plant.time_step_s)
 
 
 EMULATED_DEVICES = ("exo", "stimulator")

@@ -2,9 +2,11 @@
 (paper Table I) with the muscle of the multibody model it drives."""
 
 import dataclasses as dc
+import os
 from pathlib import Path
 
 from hapc_drake import ceilings
+from hapc_drake.config.model_folder import MODEL_FILES, model_folder_problem, warn_if_mass_differs
 from hapc_drake.config.typed_yaml import Checker, ConfigError, check_ranges, load_typed, ranged
 
 PW = ceilings.PULSE_WIDTH_US
@@ -41,13 +43,19 @@ class MuscleParams:
 
 @dc.dataclass
 class Subject:
-    """A subject: anthropometrics and the FES muscles by channel name (e.g. quadriceps_r)."""
+    """A subject: anthropometrics and the FES muscles by channel name (e.g. quadriceps_r).
+
+    `model` is a folder `hapc model import` wrote (relative to the subject file; held
+    absolute once loaded): the plant and the FES muscles' geometry then come from it as they
+    are; empty, the bundled gait10dof18musc scaled by `height_m` and `mass_kg`.
+    """
 
     name: str = "subject"
     sex: str = "unknown"
     age_years: float = ranged(0.0, 0.0, 120.0, "years (0: not known)")
     mass_kg: float = ranged(80.0, 20.0, 250.0, "kg")
     height_m: float = ranged(1.80, 1.0, 2.3, "m")
+    model: str = ""
     muscles: dict[str, MuscleParams] = dc.field(default_factory=dict)
 
 
@@ -87,9 +95,19 @@ def validate_subject(subject: Subject, file: Path | str) -> Subject:
 
 
 def load_subject(file: Path) -> Subject:
-    """Read and validate a subject YAML file."""
-    subject = load_typed(Path(file), Subject)
-    return validate_subject(subject, file)
+    """Read and validate a subject YAML file; its `model` folder, if any, is made absolute
+    and checked (with a warning when mass_kg is more than 5 % from the model's)."""
+    subject = validate_subject(load_typed(Path(file), Subject), file)
+    if subject.model:
+        folder = Path(os.path.abspath(Path(file).parent / subject.model))
+        problem = model_folder_problem(folder)
+        if problem is not None:
+            raise ConfigError(file, "model", f"must be a folder `hapc model import` wrote, "
+                              f"holding {', '.join(MODEL_FILES)} (got {subject.model!r}: "
+                              f"{folder} {problem})")
+        subject.model = str(folder)
+        warn_if_mass_differs(subject.mass_kg, folder, file)
+    return subject
 
 
 def apply_overrides(base: MuscleParams, overrides: dict[str, float], file: Path | str,

@@ -3,12 +3,13 @@ ExoController ← BandAdapter). It neither knows nor cares whether it drives a s
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ZeroOrderHold
 
 from hapc_drake.agents.band_adapter import BandAdapter
 from hapc_drake.agents.exo_controller import ExoController
 from hapc_drake.agents.fes_controller import FesController
 from hapc_drake.agents.gait_fsm import GaitFSM
-from hapc_drake.agents.path_tracker import PathTracker
+from hapc_drake.agents.path_tracker import TRACKING, PathTracker
 from hapc_drake.body.plant import joint_inertias
 from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.config.scenario import LoadedScenario
@@ -41,7 +42,11 @@ def make_controller(loaded: LoadedScenario) -> Diagram:
 
     builder = DiagramBuilder()
     tracker = builder.AddNamedSystem("path_tracker", PathTracker(
-        default_path().points, period, np.deg2rad(c.path_tie_tolerance_deg)))
+        default_path().points, np.deg2rad(c.path_tie_tolerance_deg)))
+    # The tracker's memory: its output as the agents used it at the last tick (logged too).
+    hold = builder.AddNamedSystem("tracking_hold", ZeroOrderHold(period, TRACKING.size))
+    builder.Connect(tracker.GetOutputPort("tracking"), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), tracker.GetInputPort("tracking.previous"))
     fsm = builder.AddNamedSystem("gait_fsm", GaitFSM(c.stance_fraction, period))
     fes = builder.AddNamedSystem("fes_controller", FesController(
         bank, period_s=period, r_db=r_db, r_fesb0=r_fesb0, normaliser=normaliser, phi=c.phi_f,
@@ -65,7 +70,7 @@ def make_controller(loaded: LoadedScenario) -> Diagram:
 
     builder.ExportOutput(exo.GetOutputPort("exo.torque"), "exo.torque")
     builder.ExportOutput(fes.GetOutputPort("fes.pulse_width"), "fes.pulse_width")
-    builder.ExportOutput(tracker.GetOutputPort("tracking.log"), "tracking")
+    builder.ExportOutput(hold.get_output_port(), "tracking")
     builder.ExportOutput(fsm.GetOutputPort("gait"), "gait")
     builder.ExportOutput(exo.GetOutputPort("telemetry"), "exo.telemetry")
     builder.ExportOutput(fes.GetOutputPort("telemetry"), "fes.telemetry")

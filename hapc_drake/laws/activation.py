@@ -20,6 +20,12 @@ def excitation(pulse_width: float, u_thr: float, u_sat: float) -> float:
     return min((pulse_width - u_thr) / (u_sat - u_thr), 1.0)
 
 
+def excitations(pulse_width: np.ndarray, u_thr: ArrayLike, u_sat: ArrayLike) -> np.ndarray:
+    """`excitation` over arrays (e.g. ticks × channels, thresholds per channel), for the
+    result files and the animation."""
+    return np.clip((np.asarray(pulse_width) - u_thr) / (np.asarray(u_sat) - u_thr), 0.0, 1.0)
+
+
 def _sinhc(x: np.ndarray) -> np.ndarray:
     """sinh(x)/x, accurate near 0."""
     small = np.abs(x) < _SERIES_LIMIT

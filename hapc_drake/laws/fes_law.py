@@ -41,9 +41,12 @@ def stimulate(dq_f: np.ndarray, joint: np.ndarray, direction: np.ndarray, mu: np
                              K_f[m], u_thr[m], u_sat[m], cap[m])
 
 
+@jit
 def fes_band_radius(r0: float, mu: np.ndarray, r_db: float) -> float:
     """Adaptive FES band r_fesb = max(r⁰_fesb·mean(μ), r_db) (paper eq. 19): tired muscles
     hand over to the robot earlier, but the band never shrinks inside the dead band, where the
     robot would act before FES (the paper's order is patient, FES, robot; it is silent on
-    mean μ < r_db/r⁰_fesb)."""
-    return max(float(r0 * mu.sum() / mu.size) if mu.size else float(r0), float(r_db))
+    mean μ < r_db/r⁰_fesb). No channel: r⁰_fesb."""
+    if mu.shape[0] == 0:
+        return max(r0, r_db)
+    return max(r0 * mu.sum() / mu.shape[0], r_db)

@@ -22,6 +22,21 @@ def muscle_states_step(a: np.ndarray, adot: np.ndarray, mu: np.ndarray, pulse_wi
         a[m], adot[m] = activation_step(a[m], adot[m], e, coef[m])
 
 
+# Rows of MuscleStateModel.table: the per-channel constants of muscle_states_step in one array
+# (one argument of the agents' compiled ticks instead of six).
+U_THR, U_SAT, MU_MIN, T_FAT, T_REC, RHO = range(6)
+
+
+@jit
+def muscle_states_tick(a: np.ndarray, adot: np.ndarray, mu: np.ndarray,
+                       pulse_width: np.ndarray, table: np.ndarray, dt: float,
+                       coef: np.ndarray) -> None:
+    """`muscle_states_step` with its per-channel constants read from `table`
+    (MuscleStateModel.table)."""
+    muscle_states_step(a, adot, mu, pulse_width, table[U_THR], table[U_SAT], table[MU_MIN],
+                       table[T_FAT], table[T_REC], table[RHO], dt, coef)
+
+
 class MuscleStateModel:
     """The per-channel constants `muscle_states_step` needs for a period dt: the frequency
     factor ρ and the activation step coefficients (the bank holds the rest)."""
@@ -32,3 +47,6 @@ class MuscleStateModel:
         self.dt = dt
         self.rho = np.atleast_1d(frequency_factor(stim_frequency_hz, bank.beta))
         self.coef = ActivationModel(bank.t_rise, bank.t_fall, bank.t_e, dt).coef
+        self.table = np.ascontiguousarray(np.vstack(
+            [bank.u_thr, bank.u_sat, bank.mu_min, bank.t_fat, bank.t_rec,
+             np.broadcast_to(self.rho, bank.u_thr.shape)]))

@@ -109,11 +109,11 @@ class PathProjector:
         tx, ty = (dxb / norm, dyb / norm) if norm > 0.0 else (0.0, 0.0)
         return p0, p1, s, b, tx, ty, math.sqrt(dist_sq)
 
-    def track(self, q: np.ndarray, s_prev: np.ndarray, ref: np.ndarray, err: np.ndarray,
-              progress: np.ndarray) -> None:
-        """Both legs at once (q = [hip, knee] per leg; s_prev per leg, < 0: none): reference
-        points, errors ε = q_ref − q and progress s, written into the given arrays."""
-        track_legs(q, s_prev, *self._arrays, self.tie, *self._scratch, ref, err, progress)
+    @property
+    def kernel_arguments(self) -> tuple:
+        """(x, y, dx, dy, inv_len_sq, tie, t, d): what `track_legs` takes between s_prev and
+        its outputs, for compiled callers."""
+        return (*self._arrays, self.tie, *self._scratch)
 
 
 @jit

@@ -9,6 +9,7 @@ import numpy as np
 
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.config.subject import channel_side
+from hapc_drake.laws.activation import excitations
 from hapc_drake.results.ticks import Ticks
 
 # gait10dof18musc's coordinates, in its order. Our walker's pelvis is held upright at the
@@ -49,9 +50,7 @@ def control_columns(t: Ticks, loaded: LoadedScenario) -> dict[str, np.ndarray]:
     for m, channel in enumerate(loaded.scenario.channels):
         muscle = loaded.subject.muscles[channel]
         name = model_muscle_name(loaded, channel)
-        pw = t.pulse_width[:, m]
-        span = muscle.u_sat_us - muscle.u_thr_us
-        columns[name] = np.where(pw > 0, np.clip((pw - muscle.u_thr_us) / span, 0.0, 1.0), 0.0)
+        columns[name] = excitations(t.pulse_width[:, m], muscle.u_thr_us, muscle.u_sat_us)
         columns[f"/forceset/{name}/activation"] = t.activation[:, m]
     return columns
 

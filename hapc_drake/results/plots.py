@@ -1,6 +1,8 @@
 """Figures of a run: the analogue of the paper's Fig. 3 (stiffness and assistance, error and
 γ, fatigue and stimulation over time) and the hip–knee path with the bands."""
 
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -18,9 +20,31 @@ from hapc_drake.ports import (  # noqa: E402
     PHASES,
     joint_phase_entry,
 )
-from hapc_drake.results.tables import Ticks  # noqa: E402
+from hapc_drake.results.ticks import Ticks  # noqa: E402
 
 LEG = "right"  # the paper shows one leg; the other follows the same pattern
+
+
+@dataclass(frozen=True)
+class RunLabels:
+    """What a run's figures take from its scenario besides the ticks: names, the bands
+    (degrees) and whether the simulated subject's true muscles differ from the model."""
+
+    name: str
+    variant: str
+    channels: tuple[str, ...]
+    behaviours: tuple[str, ...]  # the human's behaviour names, in order
+    r_db_deg: float
+    r_fesb0_deg: float
+    true_muscles_differ: bool
+
+
+def run_labels(loaded: LoadedScenario) -> RunLabels:
+    """The labels of a run of a loaded (checked) scenario."""
+    s = loaded.scenario
+    return RunLabels(s.name, s.controller.variant, tuple(s.channels),
+                     tuple(b.name for b in s.human.behaviours), s.controller.r_db_deg,
+                     s.controller.r_fesb0_deg, bool(s.true_muscle_overrides))
 
 
 def _per_cycle(t: Ticks, values: np.ndarray, leg: int) -> tuple[np.ndarray, np.ndarray]:
@@ -53,11 +77,11 @@ def _legends(ax, twin) -> None:
               bbox_to_anchor=(1.07, 1.0), borderaxespad=0.0)
 
 
-def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
+def figure_fig3(t: Ticks, labels: RunLabels, path: Path) -> None:
     """Three stacked panels over time for one leg, behaviour switch marked (paper Fig. 3)."""
     leg = 0 if LEG == "right" else 1
     joints = JOINTS_OF_LEG[leg]
-    channels = loaded.scenario.channels
+    channels = labels.channels
     mine = [m for m, c in enumerate(channels) if channel_side(c) == LEG]
     switches = _switches(t)
     fig, axes = plt.subplots(3, 1, figsize=(13, 10), sharex=True)
@@ -108,14 +132,14 @@ def figure_fig3(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
     for ax in axes:
         _mark(ax, switches)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{loaded.scenario.name} — {loaded.scenario.controller.variant}"
+    fig.suptitle(f"{labels.name} — {labels.variant}"
                  + (" (dotted line: behaviour switch)" if len(switches) else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def figure_path(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
+def figure_path(t: Ticks, labels: RunLabels, path: Path) -> None:
     """Hip–knee plane: the reference path with the dead band and FES band, and one late cycle
     of each behaviour for each leg."""
     ref = np.rad2deg(default_path().points)
@@ -124,25 +148,24 @@ def figure_path(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
     tangent = np.vstack([tangent, tangent[:1]])  # at the points of `closed`
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)  # unit normals, degrees apart
-    c = loaded.scenario.controller
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), sharex=True, sharey=True)
     for leg, ax in enumerate(axes):
         joints = JOINTS_OF_LEG[leg]
         ax.plot(closed[:, 0], closed[:, 1], "k-", linewidth=2, label="reference path")
-        for radius, color, name in ((c.r_db_deg, "tab:green", "dead band"),
-                                    (c.r_fesb0_deg, "tab:purple", "FES band (r⁰)")):
+        for radius, color, name in ((labels.r_db_deg, "tab:green", "dead band"),
+                                    (labels.r_fesb0_deg, "tab:purple", "FES band (r⁰)")):
             for sign in (1, -1):
                 offset = closed + sign * radius * normal
                 ax.plot(offset[:, 0], offset[:, 1], color=color, linewidth=0.8,
                         label=f"{name} ±{radius}°" if sign > 0 else None)
         ends = np.flatnonzero(np.diff(t.cycle[:, leg]) > 0) + 1
-        for b, behaviour in enumerate(loaded.scenario.human.behaviours):
+        for b, behaviour in enumerate(labels.behaviours):
             inside = [i for i in range(len(ends) - 1) if t.behaviour[ends[i]] == b
                       and t.behaviour[ends[i + 1] - 1] == b]
             if inside:
                 i = inside[-1]
                 q = np.rad2deg(t.q[ends[i]:ends[i + 1]][:, joints])
-                ax.plot(q[:, 0], q[:, 1], linewidth=1.2, label=f"{behaviour.name} (a late cycle)")
+                ax.plot(q[:, 0], q[:, 1], linewidth=1.2, label=f"{behaviour} (a late cycle)")
         ax.set_title(f"{('right', 'left')[leg]} leg")
         ax.set_xlabel("hip flexion (deg)")
         ax.set_aspect("equal", adjustable="box")
@@ -155,7 +178,7 @@ def figure_path(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
     plt.close(fig)
 
 
-def figure_joints(t: Ticks, path: Path, seconds: float = 6.0) -> None:
+def figure_joints(t: Ticks, labels: RunLabels, path: Path, seconds: float = 6.0) -> None:
     """Joint angles and reference points over the first and last seconds of the run."""
     fig, axes = plt.subplots(2, 2, figsize=(12, 6), sharey="row")
     windows = (t.time < t.time[0] + seconds, t.time > t.time[-1] - seconds)
@@ -174,15 +197,20 @@ def figure_joints(t: Ticks, path: Path, seconds: float = 6.0) -> None:
     axes[1, 0].set_xlabel("time (s)")
     axes[1, 1].set_xlabel("time (s)")
     axes[0, 1].legend(fontsize=8)
-    fig.suptitle(f"joint angles and reference points ({', '.join(JOINT_NAMES)})")
+    fig.suptitle(f"{labels.name}: joint angles and reference points "
+                 f"({', '.join(JOINT_NAMES)})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
+# What comparison.png reads of each row of the comparison table.
+COMPARISON_KEYS = ("variant", "error_norm", "exo_norm", "stim_norm", "fatigue_norm", "sum_norm")
+
+
 def figure_comparison(table: list[dict], path: Path, title: str) -> None:
     """Grouped bars of the normalised metrics per variant (HAPC = 1), as the paper's Fig. 4,
-    and the sum of the normalised costs."""
+    and the sum of the normalised costs (rows hold COMPARISON_KEYS)."""
     keys = ("error", "exo", "stim", "fatigue")
     labels = ("tracking error", "robotic assistance", "FES", "muscle fatigue")
     fig, (ax, ax_sum) = plt.subplots(1, 2, figsize=(12, 4.5),
@@ -210,10 +238,10 @@ def figure_comparison(table: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def figure_fitness(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
+def figure_fitness(t: Ticks, labels: RunLabels, path: Path) -> None:
     """The controller's estimated μ against the simulated subject's true μ, one panel per
     channel, with the RMS of their difference."""
-    channels = loaded.scenario.channels
+    channels = labels.channels
     cols = min(4, len(channels))
     rows = -(-len(channels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.8 * rows), sharex=True,
@@ -234,22 +262,52 @@ def figure_fitness(t: Ticks, loaded: LoadedScenario, path: Path) -> None:
         if m >= len(channels) - cols:
             ax.set_xlabel("time (s)")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{loaded.scenario.name}: the controller's muscle model vs the subject's "
+    fig.suptitle(f"{labels.name}: the controller's muscle model vs the subject's "
                  "muscles")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
+# A run's figures: file, drawing function, and the Ticks fields it draws from.
+RUN_FIGURES: tuple[tuple[str, Callable[[Ticks, RunLabels, Path], None], tuple[str, ...]], ...] = (
+    ("fig3_adaptation.png", figure_fig3,
+     ("time", "cycle", "stiffness", "exo_torque", "err", "gamma", "fitness", "pulse_width")),
+    ("path.png", figure_path, ("cycle", "q")),
+    ("joints.png", figure_joints, ("time", "q", "q_ref")),
+    ("fitness.png", figure_fitness, ("time", "fitness", "true_fitness")),
+)
+
+
+def run_figures(labels: RunLabels, missing: Mapping[str, Sequence[str]]
+                ) -> tuple[list[tuple[str, Callable[[Ticks, RunLabels, Path], None]]], list[str]]:
+    """The figures a run has (fitness.png only where the subject's true muscles differ from
+    the controller's model: a scenario with true_muscle_overrides) that its data can draw,
+    and a one-line note for each it cannot (`missing`: Ticks field → what is missing)."""
+    drawable, notes = [], []
+    for name, draw, fields in RUN_FIGURES:
+        if name == "fitness.png" and not labels.true_muscles_differ:
+            continue
+        lacking = list(dict.fromkeys(m for f in fields for m in missing.get(f, ())))
+        if lacking:
+            notes.append(f"{name} not drawn: missing {'; '.join(lacking)}")
+        else:
+            drawable.append((name, draw))
+    return drawable, notes
+
+
+def draw_run_figures(out: Path, t: Ticks, labels: RunLabels,
+                     missing: Mapping[str, Sequence[str]]) -> tuple[list[Path], list[str]]:
+    """Every figure of `run_figures` into `out`; returns their paths and the notes."""
+    drawable, notes = run_figures(labels, missing)
+    files = []
+    for name, draw in drawable:
+        files.append(out / name)
+        draw(t, labels, files[-1])
+    return files, notes
+
+
 def write_figures(out: Path, t: Ticks, loaded: LoadedScenario) -> list[Path]:
-    """All figures of a run into `out` (fitness.png only where the subject's true muscles
-    differ from the controller's model: a scenario with true_muscle_overrides); returns their
+    """All figures of a simulated run into `out` (its ticks hold every field); returns their
     paths."""
-    files = [out / "fig3_adaptation.png", out / "path.png", out / "joints.png"]
-    figure_fig3(t, loaded, files[0])
-    figure_path(t, loaded, files[1])
-    figure_joints(t, files[2])
-    if loaded.scenario.true_muscle_overrides and np.isfinite(t.true_fitness).all():
-        files.append(out / "fitness.png")
-        figure_fitness(t, loaded, files[-1])
-    return files
+    return draw_run_figures(out, t, run_labels(loaded), {})[0]

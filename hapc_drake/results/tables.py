@@ -65,16 +65,21 @@ def align(log: RunLog, k: int) -> Ticks:
 
 
 def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarray]]:
-    """Header and rows of ticks.csv (angles in degrees, torques N·m, pulse widths µs)."""
+    """Header and rows of ticks.csv (angles in degrees, torques N·m, pulse widths µs); the
+    simulated subject's true fitness where the ticks hold it (a simulation, not the rig)."""
     header = ["time"]
     columns = [t.time]
     for j, name in enumerate(JOINT_NAMES):
         header += [f"q_{name}", f"q_ref_{name}", f"err_{name}", f"exo_torque_{name}"]
         columns += [np.rad2deg(t.q[:, j]), np.rad2deg(t.q_ref[:, j]), np.rad2deg(t.err[:, j]),
                     t.exo_torque[:, j]]
+    truth = bool(np.isfinite(t.true_fitness).all())
     for m, name in enumerate(channels):
         header += [f"pw_{name}", f"act_{name}", f"fitness_{name}"]
         columns += [t.pulse_width[:, m], t.activation[:, m], t.fitness[:, m]]
+        if truth:
+            header.append(f"true_fitness_{name}")
+            columns.append(t.true_fitness[:, m])
     header += ["r_fesb", "phase_right", "phase_left", "cycle_right", "cycle_left"]
     phases = np.array(PHASES)
     columns += [np.rad2deg(t.r_fesb), phases[t.phase[:, 0].astype(int)],

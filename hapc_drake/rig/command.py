@@ -9,6 +9,7 @@ from hapc_drake.cli.common import (
     INCOMPLETE,
     CommandError,
     UsageError,
+    animation_argument,
     claim_out,
     mark_complete,
     read_claim,
@@ -78,7 +79,8 @@ def cmd_rig(args: argparse.Namespace) -> int:
         summary = run_session(loaded, out, emulate=emulate,
                               stimulator_port=args.stimulator_port,
                               can_channel=args.can_channel, duration_s=args.duration,
-                              injections=injections, quiet=args.quiet)
+                              injections=injections, quiet=args.quiet,
+                              animation=args.animation)
     except (TransportError, CanTransportError, RehaMove3Error) as err:
         release_out(out)  # a device that did not open wrote nothing: leave the folder empty
         raise CommandError(f"the rig's devices: {err}") from None
@@ -106,7 +108,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     rig = json.loads(previous.read_text()).get("rig", {}) if previous.is_file() else {}
     rig.setdefault("ended", "unknown (no summary.json: the session did not end cleanly)")
     try:
-        summary = write_session_report(folder, loaded, rig)
+        summary = write_session_report(folder, loaded, rig, args.animation)
     except ValueError as err:
         raise UsageError(str(err)) from None
     print(f"{folder / 'summary.json'}: {summary['whole_run']['duration_s']} s of ticks, cycles "
@@ -142,8 +144,11 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     results_folder_arguments(rig, "results/<scenario>-rig-<date-time>")
     subject_argument(rig)
     rig.set_defaults(run=cmd_rig)
-    report = sub.add_parser("report", help="remake a rig session's summary and figures",
+    report = sub.add_parser("report", help="remake a rig session's summary, figures and "
+                            "animation",
                             description="Read a rig session folder (ticks.csv, scenario.yaml) "
-                            "and write summary.json and the figures again, e.g. after a crash.")
+                            "and write summary.json, the figures, the OpenSim files and "
+                            "animation.html again, e.g. after a crash.")
     report.add_argument("folder", type=Path, help="the session folder")
+    animation_argument(report)
     report.set_defaults(run=cmd_report)

@@ -14,6 +14,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
+from hapc_drake.body.plant import apply_integrator
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.rig.emulators.exo_h3 import LegsState
 from hapc_drake.sim.human import HUMAN_STATE
@@ -55,6 +56,7 @@ class SimulatedLegs:
     def __init__(self, loaded: LoadedScenario):
         self._station = make_sim_station(loaded)
         self._simulator = Simulator(self._station)
+        apply_integrator(self._simulator, loaded.scenario.plant)
         self._context = self._simulator.get_mutable_context()
         start_on_intention(self._station, self._context)
         self._station_context = self._station.GetMyContextFromRoot(self._context)

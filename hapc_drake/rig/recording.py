@@ -5,15 +5,15 @@ and flushed at least once a second; and the summary and figures made from the fo
 
 from __future__ import annotations
 
-import csv
 import json
+import sys
 from collections import deque
 from pathlib import Path
 
 import numpy as np
 
 from hapc_drake.config.scenario import LoadedScenario
-from hapc_drake.ports import JOINT_NAMES, LEGS, PHASES
+from hapc_drake.ports import JOINT_NAMES, LEGS
 from hapc_drake.results.tables import (
     Ticks,
     cycle_header,
@@ -22,14 +22,16 @@ from hapc_drake.results.tables import (
     tick_table,
     ticks_from_signals,
 )
+from hapc_drake.results.ticks_csv import controller_columns, ticks_from_csv
 from hapc_drake.rig.recorder import IncrementalCsv
 
 # The controller's outputs and the station's a tick row is made of.
 CONTROLLER_SIGNALS = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
                       "r_fesb", "exo.torque", "fes.pulse_width")
 STATION_SIGNALS = ("fes.delivered", "exo.torque_measured", "rig.exo_torque_sent")
-# Column suffixes of the per-(phase, joint) arrays, in their phase-major order (ports.py).
-JOINT_PHASE_COLUMNS = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]
+# What the session report reads of ticks.csv: the metrics' and the OpenSim files' fields.
+REPORT_FIELDS = ("time", "q", "err", "exo_torque", "pulse_width", "activation", "fitness",
+                 "cycle")
 
 
 def rig_columns(channels: list[str]) -> list[str]:
@@ -38,11 +40,7 @@ def rig_columns(channels: list[str]) -> list[str]:
             + [f"exo_torque_sent_{j}" for j in JOINT_NAMES]
             + [f"exo_torque_measured_{j}" for j in JOINT_NAMES]
             + [f"pw_delivered_{m}" for m in channels]
-            + [f"K_{e}" for e in JOINT_PHASE_COLUMNS]
-            + [f"rms_exo_{e}" for e in JOINT_PHASE_COLUMNS]
-            + [f"rms_fes_{e}" for e in JOINT_PHASE_COLUMNS]
-            + [f"gamma_{m}_{p}" for p in PHASES for m in channels]
-            + [f"complete_{p}_{leg}" for p in PHASES for leg in LEGS]
+            + [name for names in controller_columns(channels).values() for name in names]
             + ["fault", "fault_channel"])
 
 
@@ -113,62 +111,19 @@ class SessionRecorder:
                 f.close()
 
 
-def read_session_ticks(folder: Path, channels: list[str]) -> Ticks:
-    """A session's ticks.csv back as the per-tick table (every complete line; degrees → rad)."""
-    file = folder / "ticks.csv"
-    with file.open(newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        lines = [row for row in reader if len(row) == len(header)]
-    if not lines:
-        raise ValueError(f"{file}: no complete tick row")
-    col = {name: i for i, name in enumerate(header)}
-    data = list(zip(*lines, strict=True))
-
-    def num(name: str) -> np.ndarray:
-        if name not in col:
-            raise ValueError(f"{file}: column {name!r} missing; is this a rig session folder?")
-        return np.array(data[col[name]], dtype=float)
-
-    def stack(names: list[str], scale: float = 1.0) -> np.ndarray:
-        return np.column_stack([num(n) * scale for n in names]) if names else \
-            np.zeros((len(lines), 0))
-
-    rad = np.pi / 180.0
-    k = len(channels)
-    phase_index = {p: i for i, p in enumerate(PHASES)}
-    return Ticks(
-        time=num("time"),
-        q=stack([f"q_{j}" for j in JOINT_NAMES], rad),
-        q_ref=stack([f"q_ref_{j}" for j in JOINT_NAMES], rad),
-        err=stack([f"err_{j}" for j in JOINT_NAMES], rad),
-        exo_torque=stack([f"exo_torque_{j}" for j in JOINT_NAMES]),
-        pulse_width=stack([f"pw_{m}" for m in channels]),
-        activation=stack([f"act_{m}" for m in channels]),
-        fitness=stack([f"fitness_{m}" for m in channels]),
-        true_fitness=np.full((len(lines), k), np.nan),
-        gamma=stack([f"gamma_{m}_{p}" for p in PHASES for m in channels]).reshape(
-            -1, len(PHASES), k),
-        stiffness=stack([f"K_{e}" for e in JOINT_PHASE_COLUMNS]),
-        rms_exo=stack([f"rms_exo_{e}" for e in JOINT_PHASE_COLUMNS]),
-        rms_fes=stack([f"rms_fes_{e}" for e in JOINT_PHASE_COLUMNS]),
-        r_fesb=num("r_fesb") * rad,
-        phase=np.column_stack([[phase_index[v] for v in data[col[f"phase_{leg}"]]]
-                               for leg in LEGS]).astype(float),
-        cycle=stack([f"cycle_{leg}" for leg in LEGS]),
-        complete=stack([f"complete_{p}_{leg}" for p in PHASES for leg in LEGS]).reshape(
-            -1, len(PHASES), len(LEGS)),
-        behaviour=np.zeros(len(lines), dtype=int),
-    )
-
-
-def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict) -> dict:
-    """summary.json and the figures of a session, made from its folder's ticks.csv."""
+def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict,
+                         animation: bool = True) -> dict:
+    """summary.json and the figures of a session, made from its folder's ticks.csv with the
+    reader and the figures `hapc plot` uses (a figure the folder cannot draw is said on
+    stderr), and animation.html unless not `animation`. Raises ValueError if ticks.csv lacks
+    what the summary (or the animation) needs."""
     from hapc_drake.results.opensim_files import write_opensim_files
-    from hapc_drake.results.plots import write_figures
+    from hapc_drake.results.plots import draw_run_figures, run_labels
 
     channels = list(loaded.scenario.channels)
-    t = read_session_ticks(folder, channels)
+    read = ticks_from_csv(folder, channels)
+    read.require(REPORT_FIELDS + (("q_ref",) if animation else ()))
+    t = read.ticks
     whole_run = None
     if len(t.time) >= 2:
         # No true muscle state on the rig: only a simulated subject has one.
@@ -184,6 +139,12 @@ def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict
     }
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if len(t.time) >= 2:
-        write_figures(folder, t, loaded)
+        _, notes = draw_run_figures(folder, t, run_labels(loaded), read.missing)
+        for note in notes:
+            print(f"hapc: note: {folder}: {note}", file=sys.stderr)
         write_opensim_files(folder, t, loaded)  # the joints the exo measured, as a motion
+        if animation:  # the session in the browser, as every results folder
+            from hapc_drake.animation.recording import write_animation
+
+            write_animation(folder, t, loaded)
     return summary

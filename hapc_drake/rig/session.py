@@ -137,9 +137,10 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                 stimulator_port: str | None = None, can_channel: str | None = None,
                 duration_s: float | None = None, injections: tuple[Injection, ...] = (),
                 quiet: bool = False, say: Callable[[str], None] = print,
-                devices: RigDevices | None = None) -> dict:
-    """Run one session into `out` (new or empty) and return its summary. The session owns
-    `devices` (default: opened here from the scenario and the arguments) and shuts them down."""
+                devices: RigDevices | None = None, animation: bool = True) -> dict:
+    """Run one session into `out` (new or empty) and return its summary (and animation.html
+    unless not `animation`). The session owns `devices` (default: opened here from the
+    scenario and the arguments) and shuts them down."""
     s = loaded.scenario
     period = 1.0 / s.controller.rate_hz
     if devices is None:
@@ -230,7 +231,7 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
         if stops:
             rig["stop_signal_to_safe_state_ms"] = round(
                 1e3 * (stops[0].detected_at_s + stops[0].to_safe_state_s - stop.set_at_s), 3)
-    return write_session_report(out, loaded, rig)
+    return write_session_report(out, loaded, rig, animation)
 
 
 def _timing(stats: RunStats) -> dict:

@@ -32,10 +32,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from hapc_drake.results.tables import align, write_results
     from hapc_drake.sim.simulate import simulate
 
+    meshcat = None
+    if args.meshcat:
+        from hapc_drake.animation.live import live_meshcat
+
+        meshcat = live_meshcat()
+        print(f"live view: {meshcat.web_url()} (open it in a browser; the run goes at real "
+              "time)", flush=True)
     print("building the diagram (the very first run also compiles the kernels, ~10 s)")
     try:
         log = simulate(loaded, duration_s=args.duration,
-                       on_progress=None if args.quiet else progress_bar(sys.stderr))
+                       on_progress=None if args.quiet else progress_bar(sys.stderr),
+                       meshcat=meshcat)
     except Exception:  # an error, before anything is written: the folder is left as it was
         release_out(out)  # (Ctrl-C is no Exception: the folder stays marked unfinished)
         raise
@@ -44,9 +52,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"({w['simulated'] / w['simulate']:.0f}x real time; build {w['build']:.2f} s)")
     started = time.perf_counter()
     summary = write_results(out, loaded, log)
-    figures = write_figures(out, align(log, len(s.channels)), loaded)
+    ticks = align(log, len(s.channels))
+    written = write_figures(out, ticks, loaded)
+    results_s = time.perf_counter() - started
+    animation = ""
+    if args.animation:
+        from hapc_drake.animation.recording import write_animation
+
+        path, animation_s = write_animation(out, ticks, loaded)
+        written.append(path)
+        animation = f", {path.name} in {animation_s:.1f} s ({path.stat().st_size / 1e6:.1f} MB)"
     mark_complete(out)  # every file is written: the folder is whole
-    print(f"wrote results in {time.perf_counter() - started:.1f} s")
+    print(f"wrote results in {results_s:.1f} s{animation}")
     for name, m in [("whole run", summary["whole_run"]), *summary["behaviours"].items()]:
         if m is None:
             print(f"  {name:>12}: not reached in this run")
@@ -57,7 +74,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"µs, mean fatigue {o['mean_fatigue']:.4f}")
     print(f"results: {out.resolve()}")
     for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
-              "motion.mot", "controls.sto", *[p.name for p in figures]]:
+              "motion.mot", "controls.sto", *[p.name for p in written]]:
         print(f"  {f}")
     return 0
 
@@ -67,11 +84,15 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     sim = sub.add_parser("simulate", help="simulate a scenario and write tables and figures",
                          description="Simulate a scenario (a bundled name such as "
                          "'high_low_error', or a path to a YAML file) and write ticks.csv, "
-                         "cycles.csv, summary.json, scenario.yaml and PNG figures.")
+                         "cycles.csv, summary.json, scenario.yaml, PNG figures, OpenSim files and "
+                         "animation.html (the run in the browser).")
     sim.add_argument("scenario", help="bundled scenario name or path to a scenario YAML file")
     results_folder_arguments(sim, "results/<scenario>-<date-time>")
     subject_argument(sim)
     sim.add_argument("--duration", type=number(0.1, MAX_SIMULATED_S, "s"), default=None,
                      help="simulate only this many seconds, at most "
                      f"{MAX_SIMULATED_S:g} (default: all the human's cycles)")
+    sim.add_argument("--meshcat", action="store_true",
+                     help="show the run live in Drake's Meshcat (the URL is printed; the run "
+                     "then goes at real time)")
     sim.set_defaults(run=cmd_simulate)

@@ -5,6 +5,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.config.scenario import Behaviour, HumanConfig
+from hapc_drake.laws.jit import jit
 from hapc_drake.packed import VectorLayout
 from hapc_drake.ports import N_JOINTS
 from hapc_drake.sim.human_behaviour import CycleSchedule, IntentTable, voluntary_torque
@@ -15,9 +16,9 @@ PHASE, CYCLE, BEHAVIOUR = (HUMAN_STATE.index(p) for p in ("phase", "cycle", "beh
 
 
 class Human(LeafSystem):
-    """Inputs joint.position/velocity; state outputs `torque` (N·m, held for a tick, like a
-    neural command) and `state` (layout HUMAN_STATE: gait phase φ in [0, 1), cycle index,
-    behaviour index).
+    """Input joint.state ([q (rad), q̇ (rad/s)]); state outputs `torque` (N·m, held for a
+    tick, like a neural command) and `state` (layout HUMAN_STATE: gait phase φ in [0, 1),
+    cycle index, behaviour index).
 
     The human keeps their own cadence from `schedule`; path control imposes no timing.
     """
@@ -27,11 +28,14 @@ class Human(LeafSystem):
         super().__init__()
         self._tables, self._schedule, self._dt = tables, schedule, period_s
         self._behaviours: list[Behaviour] = human.behaviours
+        # What the compiled tick reads: every behaviour's table stacked, and its scales.
+        self._packed = np.ascontiguousarray(np.stack([t.packed for t in tables]))
+        self._scales = np.array([[b.feedforward_scale, b.stiffness_scale]
+                                 for b in human.behaviours])
         self._kp = np.tile(human.kp_nm_per_rad, 2)
         self._kd = np.tile(human.kd_nm_s_per_rad, 2)
         self._strength = np.tile(human.strength_nm, 2)
-        self._q = self.DeclareVectorInputPort("joint.position", N_JOINTS)
-        self._v = self.DeclareVectorInputPort("joint.velocity", N_JOINTS)
+        self._x = self.DeclareVectorInputPort("joint.state", 2 * N_JOINTS)
         self._torque = self.DeclareDiscreteState(np.zeros(N_JOINTS))
         self._state = self.DeclareDiscreteState(HUMAN_STATE.pack())
         self.DeclareStateOutputPort("torque", self._torque)
@@ -55,18 +59,27 @@ class Human(LeafSystem):
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.
-        state = discrete_state.get_mutable_value(self._state)
-        torque = discrete_state.get_mutable_value(self._torque)
-        phase, cycle = state[PHASE], int(state[CYCLE])
         sched = self._schedule
-        b = int(sched.behaviour[cycle])
-        behaviour = self._behaviours[b]
-        voluntary_torque(self._tables[b].packed, phase, sched.amplitude[cycle],
-                         1.0 / sched.period[cycle], behaviour.feedforward_scale,
-                         behaviour.stiffness_scale, self._kp, self._kd, self._strength,
-                         self._q.Eval(context), self._v.Eval(context), torque)
-        phase += self._dt / sched.period[cycle]
-        if phase >= 1.0:
-            phase -= 1.0
-            cycle = min(cycle + 1, len(sched.period) - 1)
-        state[PHASE], state[CYCLE], state[BEHAVIOUR] = phase, cycle, sched.behaviour[cycle]
+        human_tick(self._packed, self._scales, sched.behaviour, sched.amplitude, sched.period,
+                   self._kp, self._kd, self._strength, self._dt, self._x.Eval(context),
+                   discrete_state.get_mutable_value(self._state),
+                   discrete_state.get_mutable_value(self._torque))
+
+
+@jit
+def human_tick(packed, scales, behaviour, amplitude, period, kp, kd, strength, dt, x, state,
+               torque) -> None:
+    """One tick of the human in place: the voluntary torque at the current phase of the
+    current cycle (its behaviour's table `packed[b]`, `scales[b]` = feed-forward and stiffness
+    scale), then the phase advanced by dt at this cycle's cadence (the cycle index moves on at
+    the wrap, staying on the last cycle of the schedule). x = [q, q̇] of the joints."""
+    n = torque.shape[0]
+    phase, cycle = state[PHASE], int(state[CYCLE])
+    b = int(behaviour[cycle])
+    voluntary_torque(packed[b], phase, amplitude[cycle], 1.0 / period[cycle], scales[b, 0],
+                     scales[b, 1], kp, kd, strength, x[:n], x[n:], torque)
+    phase += dt / period[cycle]
+    if phase >= 1.0:
+        phase -= 1.0
+        cycle = min(cycle + 1, period.shape[0] - 1)
+    state[PHASE], state[CYCLE], state[BEHAVIOUR] = phase, cycle, behaviour[cycle]

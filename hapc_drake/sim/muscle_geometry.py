@@ -1,13 +1,18 @@
 """Moment arms, lengths and Hill parameters of the gait1018 muscles the FES channels drive,
-from models/muscles_gait1018.yaml (derived from OpenSim's gait10dof18musc, CC BY 3.0)."""
+from models/muscles_gait1018.yaml (derived from OpenSim's gait10dof18musc, CC BY 3.0), or from
+the muscles file of the subject's own model (`hapc model import`)."""
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_load
 
+from hapc_drake.body.plant import REFERENCE_HEIGHT_M
 from hapc_drake.config.data_files import models_dir
+from hapc_drake.config.model_folder import MUSCLES_FILE
+from hapc_drake.config.subject import Subject
 from hapc_drake.laws.hill import (
     active_force_length,
     fibre_state,
@@ -42,10 +47,12 @@ class MuscleGeometry:
             self.pennation, self.max_velocity)
 
 
-@functools.lru_cache(maxsize=1)
-def load_geometry() -> dict[str, MuscleGeometry]:
-    """All monoarticular muscles of the bundled geometry file, by model muscle name."""
-    data = yaml_load(filename=str(models_dir() / GEOMETRY_FILE))["muscles"]
+@functools.lru_cache(maxsize=8)
+def load_geometry(model: str = "") -> dict[str, MuscleGeometry]:
+    """All monoarticular muscles of the bundled geometry file (or of the imported model's
+    folder `model`), by model muscle name."""
+    file = Path(model) / MUSCLES_FILE if model else models_dir() / GEOMETRY_FILE
+    data = yaml_load(filename=str(file))["muscles"]
     result = {}
     for name, m in data.items():
         if len(m["joints"]) != 1:
@@ -58,6 +65,15 @@ def load_geometry() -> dict[str, MuscleGeometry]:
             tendon_slack_length=m["tendon_slack_length_m"], pennation=m["pennation_angle_rad"],
             max_velocity=m["max_contraction_velocity_lopt_per_s"])
     return result
+
+
+def subject_geometry(subject: Subject) -> dict[str, MuscleGeometry]:
+    """The FES muscles of the subject's model: an imported model's as they are, else the
+    bundled ones scaled by height (as the plant is)."""
+    if subject.model:
+        return load_geometry(subject.model)
+    scale = subject.height_m / REFERENCE_HEIGHT_M
+    return {name: g.scaled(scale) for name, g in load_geometry().items()}
 
 
 @jit

@@ -7,10 +7,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
+from hapc_drake.body.plant import apply_integrator
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import make_controller
 from hapc_drake.ports import JOINT_NAMES
@@ -46,8 +48,9 @@ class Assembled:
     layout: dict[str, slice]  # each logged port's rows in the logger's vector
 
 
-def assemble(loaded: LoadedScenario) -> Assembled:
-    """Station and controller wired by port name, with a 100 Hz logger on the telemetry."""
+def assemble(loaded: LoadedScenario, meshcat: Meshcat | None = None) -> Assembled:
+    """Station and controller wired by port name, with a 100 Hz logger on the telemetry (and,
+    with `meshcat`, the live view on it)."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_sim_station(loaded))
     controller = builder.AddNamedSystem("controller", make_controller(loaded))
@@ -55,6 +58,10 @@ def assemble(loaded: LoadedScenario) -> Assembled:
                     controller.GetInputPort("joint.position"))
     for name in ("exo.torque", "fes.pulse_width"):
         builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
+    if meshcat is not None:
+        from hapc_drake.animation.live import add_live_view  # deferred: only for --meshcat
+
+        add_live_view(builder, station, controller, loaded, meshcat)
     period = 1.0 / loaded.scenario.controller.rate_hz
     ports = [system.GetOutputPort(name) for system, names in
              ((controller, LOGGED_CONTROLLER), (station, LOGGED_STATION)) for name in names]
@@ -85,15 +92,20 @@ def run_duration(loaded: LoadedScenario, schedule_duration: float,
 
 
 def simulate(loaded: LoadedScenario, duration_s: float | None = None,
-             on_progress: ProgressCallback | None = None) -> RunLog:
+             on_progress: ProgressCallback | None = None,
+             meshcat: Meshcat | None = None) -> RunLog:
     """Run the scenario (see `run_duration`) and return the logs; wall_s has 'build'
-    (diagram and first tick: startup), 'simulate' and 'simulated' (s)."""
+    (diagram and first tick: startup), 'simulate' and 'simulated' (s). With `meshcat`, drawn
+    live on it at real time (1 simulated second per second, so it can be watched)."""
     loaded.check_simulated_duration(duration_s)
     t0 = time.perf_counter()
-    parts = assemble(loaded)
+    parts = assemble(loaded, meshcat)
     human = parts.station.GetSubsystemByName("human")
     end = run_duration(loaded, human.schedule.duration, duration_s)
     simulator = Simulator(parts.diagram)
+    apply_integrator(simulator, loaded.scenario.plant)
+    if meshcat is not None:  # after the integrator's config, which sets a rate of its own
+        simulator.set_target_realtime_rate(1.0)
     context = simulator.get_mutable_context()
     start_on_intention(parts.station, context)
     simulator.Initialize()

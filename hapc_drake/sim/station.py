@@ -6,7 +6,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantValueSource, Demultiplexer, Saturation
 
-from hapc_drake.body.plant import REFERENCE_HEIGHT_M, add_leg_plant, joint_index_maps
+from hapc_drake.body.joint_stops import make_joint_stops
+from hapc_drake.body.plant import (
+    add_leg_plant,
+    joint_index_maps,
+    joint_limits,
+    stop_inertias,
+)
 from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller.reference_path import default_path
@@ -14,7 +20,7 @@ from hapc_drake.ports import JOINT_NAMES, N_JOINTS, StationFault
 from hapc_drake.sim.fes_muscles import FesMuscles
 from hapc_drake.sim.human import Human
 from hapc_drake.sim.human_behaviour import cycle_schedule, intent_table
-from hapc_drake.sim.muscle_geometry import load_geometry, torque_tables
+from hapc_drake.sim.muscle_geometry import subject_geometry, torque_tables
 
 H3_TORQUE_LIMIT_NM = 50.0  # the H3 clamps its torque set-point to ±50 N·m
 
@@ -53,20 +59,24 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
     channels = s.channels
     true_params = [loaded.true_muscle(c) for c in channels]
     bank = MuscleBank.from_params(channels, true_params)
-    length_scale = subject.height_m / REFERENCE_HEIGHT_M
-    geometry = load_geometry()
-    model_muscles = [geometry[p.model_muscle].scaled(length_scale) for p in true_params]
+    geometry = subject_geometry(subject)
+    model_muscles = [geometry[p.model_muscle] for p in true_params]
     recruited = np.array([m.max_force * p.recruitment
                           for m, p in zip(model_muscles, true_params, strict=True)])
     muscles = builder.AddNamedSystem("fes_muscles", FesMuscles(
         bank, torque_tables(model_muscles, recruited), period_s=period,
         stim_frequency_hz=s.controller.stim_frequency_hz))
-    for system in (human, muscles):
-        builder.Connect(position, system.GetInputPort("joint.position"))
-        builder.Connect(velocity, system.GetInputPort("joint.velocity"))
-    total = builder.AddNamedSystem("joint_torque_sum", Adder(2, N_JOINTS))
-    builder.Connect(human.GetOutputPort("torque"), total.get_input_port(0))
-    builder.Connect(muscles.GetOutputPort("torque"), total.get_input_port(1))
+    systems = [human, muscles]
+    if s.plant.time_step_s == 0.0:  # a continuous plant does not enforce its joint limits
+        stops = builder.AddNamedSystem("joint_stops", make_joint_stops(
+            *joint_limits(plant), *stop_inertias(subject, plant), period))
+        systems.append(stops)
+    for system in systems:
+        builder.Connect(plant.get_state_output_port(), system.GetInputPort("joint.state"))
+    torques = [system.GetOutputPort("torque") for system in systems]
+    total = builder.AddNamedSystem("joint_torque_sum", Adder(len(torques), N_JOINTS))
+    for i, torque in enumerate(torques):
+        builder.Connect(torque, total.get_input_port(i))
     builder.Connect(total.get_output_port(), plant.get_applied_generalized_force_input_port())
 
     fault = builder.AddNamedSystem("fault", ConstantValueSource(
@@ -83,6 +93,8 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
     builder.ExportOutput(human.GetOutputPort("state"), "sim.human_state")
     builder.ExportOutput(muscles.GetOutputPort("true_state"), "sim.true_muscle_state")
     builder.ExportOutput(muscles.GetOutputPort("torque"), "sim.fes_torque")
+    builder.ExportOutput(builder.GetSubsystemByName("scene_graph").get_query_output_port(),
+                         "sim.geometry_query")  # for a MeshcatVisualizer (the live view)
     return builder.Build()
 
 

@@ -128,7 +128,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             progress.update(result.summary is not None)
 
         try:
-            run_cases(cluster, todo, record)
+            run_cases(cluster, todo, record, args.animation)
         except KeyboardInterrupt:
             print(f"hapc: interrupted: {progress.done} of {len(todo)} cases finished; the rest "
                   f"run with `hapc sweep {args.spec} --out {out} --resume`", file=sys.stderr)
@@ -154,7 +154,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             row.update(status="failed", error=error)
         rows.append(row)
     write_cases_csv(out / "cases.csv", sweep.paths, rows)
-    figures = write_sweep_figures(out, sweep, rows)
+    figures = write_sweep_figures(out, name, sweep.paths, rows)
     figures += report_analysis(out, sweep, rows)
     mark_complete(out)
     failed = [r["case"] for r in rows if r["status"] != "ok"]
@@ -190,5 +190,6 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--resume", action="store_true",
                        help="run only the cases of --out that have no summary yet")
     sweep.add_argument("--keep-results", action="store_true",
-                       help="also write each case's whole results folder (ticks.csv, figures)")
+                       help="also write each case's whole results folder (ticks.csv, "
+                       "figures, animation.html unless --no-animation)")
     sweep.set_defaults(run=cmd_sweep)

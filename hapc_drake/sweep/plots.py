@@ -66,10 +66,11 @@ def heat_map(ax, rows: list[dict], paths: tuple[str, str], metric: str,
     return image
 
 
-def write_sweep_figures(out: Path, sweep, rows: list[dict]) -> list[Path]:
-    """One figure per headline metric (sweep_<metric>.png); none if nothing is swept or no
-    case ran. Two swept parameters give heat maps (one per variant), others lines."""
-    ok, paths = _ok(rows), sweep.paths
+def write_sweep_figures(out: Path, name: str, paths: list[str], rows: list[dict]) -> list[Path]:
+    """One figure per headline metric (sweep_<metric>.png) of sweep `name` over the swept
+    `paths`; none if nothing is swept or no case ran. Two swept parameters give heat maps (one
+    per variant), others lines."""
+    ok = _ok(rows)
     if not ok or not paths:
         return []
     files = []
@@ -91,8 +92,8 @@ def write_sweep_figures(out: Path, sweep, rows: list[dict]) -> list[Path]:
             axes[0, 0].set_ylabel(label)
             if any(groups):
                 axes[0, 0].legend(fontsize=8)
-        fig.suptitle(f"sweep {sweep.spec.name}: {label} (mean over the rest; band: min–max)"
-                     if len(paths) != 2 else f"sweep {sweep.spec.name}: {label} (mean over "
+        fig.suptitle(f"sweep {name}: {label} (mean over the rest; band: min–max)"
+                     if len(paths) != 2 else f"sweep {name}: {label} (mean over "
                      "seeds)", fontsize=10)
         fig.tight_layout()
         file = out / f"sweep_{metric}.png"

@@ -25,10 +25,11 @@ class CaseResult:
     wall_s: dict[str, float] = field(default_factory=dict)
 
 
-def run_case(case: str, loaded: LoadedScenario, keep: str | None = None) -> CaseResult:
+def run_case(case: str, loaded: LoadedScenario, keep: str | None = None,
+             animation: bool = True) -> CaseResult:
     """In a worker: simulate one case and summarise it exactly as `hapc simulate` does (with
-    `keep`, also write its whole results folder there); a failure is returned, not raised, so
-    the other cases go on."""
+    `keep`, also write its whole results folder there, animation.html unless not `animation`);
+    a failure is returned, not raised, so the other cases go on."""
     started = time.perf_counter()
     try:
         from hapc_drake.results.tables import align, summary, write_results
@@ -42,7 +43,12 @@ def run_case(case: str, loaded: LoadedScenario, keep: str | None = None) -> Case
             out = Path(keep)
             out.mkdir(parents=True, exist_ok=False)
             result = write_results(out, loaded, log)
-            write_figures(out, align(log, len(loaded.scenario.channels)), loaded)
+            ticks = align(log, len(loaded.scenario.channels))
+            write_figures(out, ticks, loaded)
+            if animation:
+                from hapc_drake.animation.recording import write_animation
+
+                write_animation(out, ticks, loaded)
         else:
             result = summary(align(log, len(loaded.scenario.channels)), loaded, log.wall_s)
         wall = dict(log.wall_s, summarise=time.perf_counter() - done,
@@ -84,13 +90,14 @@ def connect(scheduler: str | None, workers: int | None) -> Cluster:
 
 
 def run_cases(cluster: Cluster, cases: list[tuple[str, LoadedScenario, str | None]],
-              on_result: Callable[[CaseResult], None]) -> None:
+              on_result: Callable[[CaseResult], None], animation: bool = True) -> None:
     """Submit every (case id, resolved scenario, keep folder) and hand each result to
-    `on_result` as it arrives (in completion order)."""
+    `on_result` as it arrives (in completion order); a kept folder gets animation.html unless
+    not `animation`."""
     from distributed import as_completed
 
     run = uuid.uuid4().hex[:8]  # task keys unique to this call (a scheduler may be shared)
-    futures = [cluster.client.submit(run_case, case, loaded, keep,
+    futures = [cluster.client.submit(run_case, case, loaded, keep, animation,
                                      key=f"hapc-case-{case}-{run}", pure=False)
                for case, loaded, keep in cases]
     try:

@@ -1,6 +1,6 @@
 """cases.csv: one row per case — its swept values, seed and variant, then the metrics under the
 names summary.json uses (whole run overall, per behaviour, per joint, per muscle), and its
-status — so a sweep's results are one table to read, plot or load into pandas."""
+status — so a sweep's results are one table to read, plot or load into pandas; and read back."""
 
 import csv
 from pathlib import Path
@@ -63,3 +63,40 @@ def write_cases_csv(path: Path, paths: list[str], rows: list[dict]) -> None:
 
 def _cell(value: float | None) -> str:
     return "" if value is None else f"{value:.6g}"
+
+
+def _number(text: str) -> float | None:
+    """A cell as a float; None if empty or not a number."""
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def read_cases_csv(path: Path) -> tuple[list[str], list[dict]]:
+    """The swept paths and the rows of a cases.csv (as `write_cases_csv` takes them: values,
+    seed, variant, the metrics of the cases that ran, status, error), by column name. Raises
+    ValueError naming the file and the columns it lacks."""
+    with path.open(newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        header = next(reader, [])
+        lines = [line for line in reader if len(line) == len(header)]
+    lacking = [c for c in ("case", "seed", "variant", "status") if c not in header]
+    if lacking:
+        raise ValueError(f"{path}: no column {', '.join(lacking)}")
+    col = {name: i for i, name in enumerate(header)}
+    paths = header[col["case"] + 1:col["seed"]]
+    metrics = [m for m in header[col["variant"] + 1:col["status"]] if m != "error"]
+    rows = []
+    for line in lines:
+        seed = _number(line[col["seed"]])
+        row = {"case": line[col["case"]], "values": {p: _number(line[col[p]]) for p in paths},
+               "seed": None if seed is None else int(seed),
+               "variant": line[col["variant"]] or None, "status": line[col["status"]],
+               "error": line[col["error"]] if "error" in col else ""}
+        if row["status"] == "ok" and None in row["values"].values():
+            row["status"] = "unreadable"  # a swept value that is not a number: not plotted
+        if row["status"] == "ok":
+            row["metrics"] = {m: v for m in metrics if (v := _number(line[col[m]])) is not None}
+        rows.append(row)
+    return paths, rows

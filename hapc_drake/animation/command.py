@@ -1,0 +1,85 @@
+"""`hapc replay DIR`: serve a results folder's animation.html on a local HTTP port and print
+its URL, until Ctrl-C."""
+
+import argparse
+import functools
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+
+from hapc_drake.animation import ANIMATION_FILE
+from hapc_drake.cli.common import CommandError, UsageError
+from hapc_drake.cli.numbers import number
+
+HOST = "127.0.0.1"  # this machine only
+
+
+class AnimationHandler(BaseHTTPRequestHandler):
+    """Answers GET / and /animation.html with the file (read afresh each time), 404 otherwise;
+    logs nothing."""
+
+    def __init__(self, *args, file: Path, **kwargs) -> None:
+        """Serve `file`."""
+        self.file = file
+        super().__init__(*args, **kwargs)
+
+    def do_GET(self) -> None:  # noqa: N802 - the name http.server calls
+        """Send the animation, or 404 for any other path."""
+        if self.path.split("?", 1)[0] not in ("/", f"/{ANIMATION_FILE}"):
+            self.send_error(HTTPStatus.NOT_FOUND, f"only /{ANIMATION_FILE} is served here")
+            return
+        body = self.file.read_bytes()
+        self.send_response(HTTPStatus.OK)
+        self.send_header("Content-Type", "text/html; charset=utf-8")
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, format: str, *args) -> None:  # noqa: A002 - http.server's signature
+        """No line per request."""
+
+
+def animation_of(folder: Path) -> Path:
+    """The folder's animation.html; a clear error when the folder or the file is not there."""
+    if not folder.is_dir():
+        raise UsageError(f"{folder}: not a folder; give a results folder (hapc simulate, "
+                         "compare (a variant's folder), sweep --keep-results, rig)")
+    file = folder / ANIMATION_FILE
+    if not file.is_file():
+        raise CommandError(f"{folder}: has no {ANIMATION_FILE} (written with --no-animation, "
+                           "or not a results folder); make one by running it again "
+                           f"(hapc simulate {folder / 'scenario.yaml'}), or for a rig session "
+                           f"with hapc report {folder}")
+    return file
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Serve the folder's animation.html until Ctrl-C."""
+    file = animation_of(args.folder)
+    handler = functools.partial(AnimationHandler, file=file.resolve())
+    try:
+        server = ThreadingHTTPServer((HOST, args.port), handler)
+    except OSError as err:
+        raise UsageError(f"--port {args.port}: cannot listen there ({err.strerror or err}); "
+                         "choose another, or 0 for any free port") from None
+    with server:
+        print(f"serving {file} at http://{HOST}:{server.server_port}/{ANIMATION_FILE} "
+              "(open it in a browser; Ctrl-C stops)", flush=True)
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            print("stopped serving")
+    return 0
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    """Declare `hapc replay` on the `hapc` parser."""
+    replay = sub.add_parser(
+        "replay", help="serve a results folder's animation.html in the browser",
+        description="Serve DIR/animation.html (the run as a Meshcat recording, written by "
+        "simulate, compare, sweep --keep-results, rig and report) on a local HTTP port and "
+        "print its URL; Ctrl-C stops. The file also opens offline, straight from disk.")
+    replay.add_argument("folder", type=Path, help="a results folder holding animation.html")
+    replay.add_argument("--port", type=number(0, 65535, integer=True), default=0,
+                        help="the port to listen on, on 127.0.0.1 (default 0: any free port)")
+    replay.set_defaults(run=cmd_replay)

@@ -1,0 +1,82 @@
+"""animation.html: a run's logged ticks as a Meshcat recording in one self-contained HTML file
+(Meshcat's viewer and the recording inlined; no server, no remote script), with the viewer's
+playback controls. The plant's visual geometry goes through SceneGraph and MeshcatVisualizer;
+the muscles and markers through `Overlay`. A private Meshcat server runs while it is written
+and is gone afterwards."""
+
+import gc
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.systems.framework import DiagramBuilder
+
+from hapc_drake.animation import ANIMATION_FILE
+from hapc_drake.animation.overlay import Overlay, quiet_meshcat
+from hapc_drake.body.plant import add_leg_plant
+from hapc_drake.config.scenario import LoadedScenario, PlantConfig
+from hapc_drake.results.ticks import Ticks
+
+FRAME_RATE_HZ = 25.0  # the recording's frames; the viewer interpolates between them
+MAX_FRAMES = 7500  # 5 minutes at 25 Hz (~30 MB); a longer run gets fewer frames per second
+
+
+def frame_step(rate_hz: float, ticks: int) -> int:
+    """Controller ticks per animation frame, so that every frame is a logged tick: the whole
+    number nearest rate/FRAME_RATE_HZ (≥ 1), or more where `ticks` would give over
+    MAX_FRAMES frames."""
+    return max(1, round(rate_hz / FRAME_RATE_HZ), math.ceil(ticks / MAX_FRAMES))
+
+
+def keyframes(values: np.ndarray) -> np.ndarray:
+    """Which frames of each track (`values`: frames × tracks × values) a linearly interpolated
+    track needs to reproduce every frame (frames × tracks): the first and the last, and both
+    ends of each run of equal frames."""
+    changed = np.any(values[1:] != values[:-1], axis=-1)
+    keep = np.ones(values.shape[:2], dtype=bool)
+    keep[1:-1] = changed[:-1] | changed[1:]
+    return keep
+
+
+def record_html(meshcat: Meshcat, ticks: Ticks, loaded: LoadedScenario) -> str:
+    """The run as a recording on `meshcat`, returned as its self-contained HTML."""
+    step = frame_step(loaded.scenario.controller.rate_hz, len(ticks.time))
+    period = step / loaded.scenario.controller.rate_hz
+    builder = DiagramBuilder()
+    plant = add_leg_plant(builder, loaded.subject, PlantConfig())
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, builder.GetSubsystemByName("scene_graph"), meshcat,
+        MeshcatVisualizerParams(publish_period=period, prefix="walker"))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyContextFromRoot(context)
+    visualizer_context = visualizer.GetMyContextFromRoot(context)
+    overlay = Overlay(meshcat, loaded)
+    frames = np.arange(0, len(ticks.time), step)
+    colours = overlay.colours(ticks.pulse_width[frames])
+    keep = keyframes(colours)  # a muscle's colour changes only while it is stimulated
+    visualizer.StartRecording(set_transforms_while_recording=False)
+    for n, i in enumerate(frames):
+        at = (n + 0.5) * period  # the middle of frame n (Meshcat takes the floor of t·rate)
+        context.SetTime(at)
+        plant.SetPositions(plant_context, ticks.q[i])
+        visualizer.ForcedPublish(visualizer_context)
+        overlay.draw(ticks.q[i], ticks.q_ref[i],
+                     {m: colours[n, m] for m in np.flatnonzero(keep[n])}, at)
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    return meshcat.StaticHtml()
+
+
+def write_animation(out: Path, ticks: Ticks, loaded: LoadedScenario) -> tuple[Path, float]:
+    """Write out/animation.html from a run's ticks; returns its path and the wall time (s)."""
+    started = time.perf_counter()
+    meshcat = quiet_meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False))
+    html = record_html(meshcat, ticks, loaded)
+    del meshcat  # our reference; pydrake's diagram keeps another in a reference cycle ...
+    gc.collect()  # ... which only the collector frees: then the server stops
+    path = out / ANIMATION_FILE
+    path.write_text(html, encoding="utf-8")
+    return path, time.perf_counter() - started

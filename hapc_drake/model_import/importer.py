@@ -1,0 +1,29 @@
+"""Import an OpenSim model: read it with OpenSim, then the texts of its folder (the plant's SDF,
+the FES muscles, the segments, the report) under `hapc model import`'s names; the bundled
+models/ data are the same texts of gait10dof18musc (tools/derive_reference_data.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hapc_drake.config.model_folder import MUSCLES_FILE, REPORT_FILE, SDF_FILE, SEGMENTS_FILE
+from hapc_drake.model_import.muscle_file import muscles_text
+from hapc_drake.model_import.osim_reader import OsimModel
+from hapc_drake.model_import.report import report_text
+from hapc_drake.model_import.sdf_writer import sdf_text
+from hapc_drake.model_import.segments_file import segments_text
+
+
+def model_texts(model: OsimModel) -> dict[str, str]:
+    """Each file of `model`'s folder, by its name in a `hapc model import` folder."""
+    return {SDF_FILE: sdf_text(model), MUSCLES_FILE: muscles_text(model),
+            SEGMENTS_FILE: segments_text(model), REPORT_FILE: report_text(model)}
+
+
+def write_model_folder(model: OsimModel, folder: Path) -> list[Path]:
+    """Write every file of `model` into `folder` (which exists); returns their paths."""
+    paths = []
+    for name, text in model_texts(model).items():
+        (folder / name).write_text(text, encoding="utf-8")
+        paths.append(folder / name)
+    return paths
