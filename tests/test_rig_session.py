@@ -125,8 +125,8 @@ def _session_with_fault(loaded, out, kind, code, within_s):
     bundled scenario in what the test is about (no missed deadline for `slow-tick`, 30 ms for
     the stale exo faults) and tolerant elsewhere. This shared machine stalls the whole process
     now and then (20–250 ms, see the README): a stall that trips the watchdog before the
-    injection, or delays the detection past its bound, is the machine's, and the session is
-    run again (at most three times, five for `slow-tick`)."""
+    injection, or delays the detection or the safe actions past their bounds, is the
+    machine's, and the session is run again (at most three times, five for `slow-tick`)."""
     strict_stale = loaded.scenario.rig.exo.stale_after_s
     at = 0.3 if code == "deadline_missed" else 1.0
     for attempt in range(5 if code == "deadline_missed" else 3):
@@ -138,7 +138,8 @@ def _session_with_fault(loaded, out, kind, code, within_s):
                               injections=(Injection(kind, at),))
         faults = summary["rig"]["faults"]
         if faults and faults[0]["code"] == code and \
-                at <= faults[0]["time_s"] <= at + within_s + 0.011:
+                at <= faults[0]["time_s"] <= at + within_s + 0.011 and \
+                faults[0]["to_safe_state_ms"] < 10.0:  # (a stall inside the shutdown, too)
             break
     return devices, summary, folder, at
 
