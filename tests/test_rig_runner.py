@@ -221,7 +221,10 @@ def test_double_sigint_inside_a_step_never_interrupts_it():
         R.stop_on_signals() as stop,
     ):
         stats = R.run_realtime(step, P, 10.0, should_stop=stop)
-    assert finished == list(range(6)) and stats.ticks == 6  # tick 5 completed, then stopped
+    # slot 5 completed, then the run stopped (a machine stall may have skipped earlier slots:
+    # executed and skipped slots are 0–5 either way)
+    assert finished[-1] == 5 and stats.ticks == len(finished)
+    assert stats.ticks + stats.skipped_ticks == 6
     assert stop.signals == [signal.SIGINT, signal.SIGINT]
     assert order == ["fes_stop", "broken", "exo_safe_mode"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
