@@ -119,17 +119,18 @@ def motor_stopped(exo, within_s: float = 1.0) -> bool:
 
 
 def _session_with_fault(loaded, out, kind, code, within_s):
-    """A 3 s session with the fault injected at `at` s (returned): 1 s, or 0.3 s for
-    `slow-tick`, whose watchdog allows no missed deadline at all, so that one of this
-    machine's stalls before the injection is less likely. The watchdog is as strict as the
-    bundled scenario in what the test is about (no missed deadline for `slow-tick`, 30 ms for
-    the stale exo faults) and tolerant elsewhere. This shared machine stalls the whole process
-    now and then (20–250 ms, see the README): a stall that trips the watchdog before the
-    injection, or delays the detection or the safe actions past their bounds, is the
-    machine's, and the session is run again (at most three times, five for `slow-tick`)."""
+    """A 3 s session with the fault injected at `at` s (returned): 1 s, or 0.3 s for the
+    faults whose watchdog is strict (`slow-tick`: no missed deadline at all; the stale exo
+    faults: 30 ms), so that one of this machine's stalls before the injection is less likely.
+    The watchdog is as strict as the bundled scenario in what the test is about and tolerant
+    elsewhere. This shared machine stalls the whole process now and then (20–250 ms, see the
+    README): a stall that trips the watchdog before the injection, or delays the detection or
+    the safe actions past their bounds, is the machine's, and the session is run again (at most
+    three times, five for the strict ones)."""
     strict_stale = loaded.scenario.rig.exo.stale_after_s
-    at = 0.3 if code == "deadline_missed" else 1.0
-    for attempt in range(5 if code == "deadline_missed" else 3):
+    strict = code in ("deadline_missed", "stale_exo")  # a stall alone can trip these
+    at = 0.3 if strict else 1.0
+    for attempt in range(5 if strict else 3):
         scenario = tolerant(loaded, 0 if code == "deadline_missed" else 5,
                             strict_stale if code == "stale_exo" else 0.5)
         devices = open_devices(scenario)
