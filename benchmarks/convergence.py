@@ -10,18 +10,9 @@ import json
 import sys
 import time
 
-from hapc_drake.bench.accuracy import (
-    REFERENCE_PLANT,
-    comparison_ratios,
-    deviations,
-    headline_metrics,
-    with_plant,
-)
+from hapc_drake.bench.accuracy import REFERENCE_PLANT, deviations, run_metrics
 from hapc_drake.bench.suite import machine
-from hapc_drake.comparison.runner import variant_scenario
 from hapc_drake.config.scenario import PlantConfig, load_scenario
-from hapc_drake.results.tables import align, summary
-from hapc_drake.sim.simulate import simulate
 
 CONFIGURATIONS = {
     "continuous RK2 10 ms (default)": PlantConfig(),
@@ -36,24 +27,6 @@ CONFIGURATIONS = {
     "SAP 0.5 ms": PlantConfig(time_step_s=0.0005),
 }
 SHORT_LIST = ("continuous RK2 10 ms (default)", "SAP 10 ms (old default)", "SAP 0.5 ms")
-
-
-def run_metrics(loaded, plant: PlantConfig, duration: float | None) -> tuple[dict, dict]:
-    """Headline metrics of one run (a comparison: of each variant, plus the ratios), and its
-    wall time."""
-    variants = loaded.scenario.variants or [loaded.scenario.controller.variant]
-    summaries, wall = {}, 0.0
-    for variant in variants:
-        case = with_plant(variant_scenario(loaded, variant) if loaded.scenario.variants
-                          else loaded, plant)
-        log = simulate(case, duration_s=duration)
-        wall += log.wall_s["simulate"]
-        summaries[variant] = summary(align(log, len(case.scenario.channels)), case, log.wall_s)
-    values = {f"{v}.{k}" if len(variants) > 1 else k: x
-              for v, s in summaries.items() for k, x in headline_metrics(s).items()}
-    if len(variants) > 1:
-        values.update({f"ratio.{k}": x for k, x in comparison_ratios(summaries, loaded).items()})
-    return values, {"simulate_s": wall, "simulated_s": log.wall_s["simulated"] * len(variants)}
 
 
 def main(argv: list[str]) -> int:

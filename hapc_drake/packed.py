@@ -42,6 +42,11 @@ class VectorLayout:
         """Every part's slice, in order."""
         return dict(self._slices)
 
+    def span(self, part: str) -> tuple[int, int]:
+        """The part's (start, stop) as plain ints, for compiled code that freezes them."""
+        where = getattr(self, part)
+        return where.start, where.stop
+
     def index(self, part: str) -> int:
         """The position of a one-element part (for scalars such as a cycle counter)."""
         where = getattr(self, part)

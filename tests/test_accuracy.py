@@ -11,15 +11,10 @@ from hapc_drake.bench.accuracy import (
     REFERENCE_PLANT,
     TOLERANCE,
     Deviation,
-    comparison_ratios,
     deviations,
-    headline_metrics,
-    with_plant,
+    run_metrics,
 )
-from hapc_drake.comparison.runner import variant_scenario
 from hapc_drake.config.scenario import PlantConfig, load_scenario
-from hapc_drake.results.tables import align, summary
-from hapc_drake.sim.simulate import simulate
 
 
 def shortened(name: str, cycles: int):
@@ -34,16 +29,7 @@ def shortened(name: str, cycles: int):
 
 def metrics_of(loaded, plant: PlantConfig, duration: float | None = None) -> dict[str, float]:
     """Headline metrics of every variant the scenario runs (and the ratios, for several)."""
-    variants = loaded.scenario.variants or [loaded.scenario.controller.variant]
-    summaries = {}
-    for variant in variants:
-        case = with_plant(variant_scenario(loaded, variant), plant)
-        log = simulate(case, duration_s=duration)
-        summaries[variant] = summary(align(log, len(case.scenario.channels)), case, log.wall_s)
-    values = {f"{v}.{k}": x for v, s in summaries.items() for k, x in headline_metrics(s).items()}
-    if len(variants) > 1:
-        values.update({f"ratio.{k}": x for k, x in comparison_ratios(summaries, loaded).items()})
-    return values
+    return run_metrics(loaded, plant, duration)[0]
 
 
 @pytest.mark.parametrize(("name", "cycles", "duration"), [

@@ -5,7 +5,12 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.gait_fsm import GAIT
-from hapc_drake.agents.ilc_memory import ACCUMULATOR_INDEX, accumulate, close_ended_cycles
+from hapc_drake.agents.ilc_memory import (
+    ACCUMULATOR_INDEX,
+    accumulate,
+    close_ended_cycles,
+    cycle_ended,
+)
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.laws.exo_law import critical_damping_coefficient, exo_torques
 from hapc_drake.laws.ilc import update_stiffness
@@ -85,16 +90,11 @@ class ExoController(LeafSystem):
 
 
 # Parts of the layouts as plain ints, which the compiled tick freezes.
-def _span(layout: VectorLayout, part: str) -> tuple[int, int]:
-    where = layout.parts[part]
-    return where.start, where.stop
-
-
-ERR = _span(TRACKING, "err")
-PHASE, CYCLE = _span(GAIT, "phase"), _span(GAIT, "cycle")
-STIFFNESS, DQ_E = _span(EXO_TELEMETRY, "stiffness"), _span(EXO_TELEMETRY, "dq_e")
-SUM_SQ, COUNT = _span(EXO_MEMORY, "sum_sq"), _span(EXO_MEMORY, "count")
-SEEN, DQ_PREV, RATE = (_span(EXO_MEMORY, p) for p in ("cycles_seen", "dq_prev", "rate"))
+ERR = TRACKING.span("err")
+PHASE, CYCLE = GAIT.span("phase"), GAIT.span("cycle")
+STIFFNESS, DQ_E = EXO_TELEMETRY.span("stiffness"), EXO_TELEMETRY.span("dq_e")
+SUM_SQ, COUNT = EXO_MEMORY.span("sum_sq"), EXO_MEMORY.span("count")
+SEEN, DQ_PREV, RATE = (EXO_MEMORY.span(p) for p in ("cycles_seen", "dq_prev", "rate"))
 # The controller's scalar constants, in one array (EXO_CONSTANT_NAMES order).
 EXO_CONSTANT_NAMES = ("r_db", "torque_limit", "dt", "alpha", "enabled")
 R_DB, LIMIT, DT, ALPHA, ENABLED = range(len(EXO_CONSTANT_NAMES))
@@ -106,8 +106,7 @@ def exo_tick(tracking, gait, r_fesb, constants, fes_joints, c_cr, tel, mem, torq
     EXO_TELEMETRY, EXO_MEMORY): band per joint, Δq_e and the PD torque, and the ILC
     accumulation. Returns False, doing nothing, if the gait FSM counted a cycle end since the
     last tick (the caller closes that cycle first, then ticks again)."""
-    cycles, seen = gait[CYCLE[0]:CYCLE[1]], mem[SEEN[0]:SEEN[1]]
-    if cycles[0] > seen[0] or cycles[1] > seen[1]:
+    if cycle_ended(gait[CYCLE[0]:CYCLE[1]], mem[SEEN[0]:SEEN[1]]):
         return False
     phase_right, phase_left = int(gait[PHASE[0]]), int(gait[PHASE[0] + 1])
     r_db = constants[R_DB]

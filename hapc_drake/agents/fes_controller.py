@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from hapc_drake.agents.gait_fsm import GAIT
-from hapc_drake.agents.ilc_memory import accumulate, close_ended_cycles
+from hapc_drake.agents.ilc_memory import accumulate, close_ended_cycles, cycle_ended
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.laws.dead_zone import dead_zone_all
@@ -115,8 +115,7 @@ FES_PARTS = (("telemetry", "activation"), ("telemetry", "gamma"), ("telemetry", 
 A, GAMMA, DQ_F, ADOT, SUM_SQ, COUNT, SEEN = range(len(FES_PARTS))
 FES_CONSTANT_NAMES = ("r_db", "dt", "enabled")
 R_DB, DT, ENABLED = range(len(FES_CONSTANT_NAMES))
-CYCLE0, PHASE0 = GAIT.parts["cycle"].start, GAIT.parts["phase"].start
-ERR0 = TRACKING.parts["err"].start
+CYCLE, PHASE, ERR = GAIT.span("cycle"), GAIT.span("phase"), TRACKING.span("err")
 N_PHASES = len(PHASES)
 
 
@@ -128,16 +127,15 @@ def fes_tick(tracking, gait, constants, parts, joint, direction, gamma_index, K_
     advance the estimated activation and fitness with the pulse widths just commanded (muscle
     constants in `table`, MuscleStateModel.table). Returns False, doing nothing, if the gait
     FSM counted a cycle end since the last tick (the caller closes that cycle first)."""
-    seen = mem[parts[SEEN]:parts[SEEN] + N_LEGS]
-    if gait[CYCLE0] > seen[0] or gait[CYCLE0 + 1] > seen[1]:
+    if cycle_ended(gait[CYCLE[0]:CYCLE[1]], mem[parts[SEEN]:parts[SEEN] + N_LEGS]):
         return False
     k = pw.shape[0]
-    phase_right, phase_left = int(gait[PHASE0]), int(gait[PHASE0 + 1])
+    phase_right, phase_left = int(gait[PHASE[0]]), int(gait[PHASE[0] + 1])
     dq_f = tel[parts[DQ_F]:parts[DQ_F] + N_JOINTS]
     sum_sq = mem[parts[SUM_SQ]:parts[SUM_SQ] + JOINT_PHASE_SIZE]
     count = mem[parts[COUNT]:parts[COUNT] + JOINT_PHASE_SIZE]
     gamma = tel[parts[GAMMA]:parts[GAMMA] + N_PHASES * k]  # [stance (k), swing (k)]
-    dead_zone_all(tracking[ERR0:ERR0 + N_JOINTS], constants[R_DB], dq_f)
+    dead_zone_all(tracking[ERR[0]:ERR[1]], constants[R_DB], dq_f)
     accumulate(sum_sq, count, dq_f, phase_right, phase_left)
     pw[:] = 0.0
     if constants[ENABLED] > 0.5:

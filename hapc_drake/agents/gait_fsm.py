@@ -44,12 +44,8 @@ class GaitFSM(LeafSystem):
 
 
 # The layouts' parts as plain ints, which the compiled tick freezes.
-_PHASE, _CYCLE, _COMPLETE = (GAIT.parts[p] for p in ("phase", "cycle", "complete"))
-_S_PREV, _ARMED, _ENTERED = (GAIT_MEMORY.parts[p] for p in ("s_prev", "armed", "entered"))
-P0, P1, C0, C1, F0, F1 = (_PHASE.start, _PHASE.stop, _CYCLE.start, _CYCLE.stop,
-                          _COMPLETE.start, _COMPLETE.stop)
-S0, S1, A0, A1, E0, E1 = (_S_PREV.start, _S_PREV.stop, _ARMED.start, _ARMED.stop,
-                          _ENTERED.start, _ENTERED.stop)
+(P0, P1), (C0, C1), (F0, F1) = (GAIT.span(p) for p in ("phase", "cycle", "complete"))
+(S0, S1), (A0, A1), (E0, E1) = (GAIT_MEMORY.span(p) for p in ("s_prev", "armed", "entered"))
 
 
 @jit

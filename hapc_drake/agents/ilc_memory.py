@@ -56,15 +56,19 @@ def close_cycles(sum_sq: np.ndarray, count: np.ndarray, ended: list[bool],
     return rms, closed, learn
 
 
+@jit
+def cycle_ended(cycles: np.ndarray, seen: np.ndarray) -> bool:
+    """Whether the gait FSM counted a cycle end of either leg since `seen` (the controllers'
+    compiled ticks check it first and leave the cycle-end step to their caller)."""
+    return cycles[0] > seen[0] or cycles[1] > seen[1]
+
+
 def close_ended_cycles(cycles: np.ndarray, seen: np.ndarray, sum_sq: np.ndarray,
                        count: np.ndarray, complete: np.ndarray, normaliser: float,
-                       rms_tel: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The cycle-end step both ILC controllers share: if the gait FSM counted a cycle end
-    since `seen`, close those legs' cycles (`close_cycles`), report their RMS in `rms_tel`
-    and remember the counts; returns (rms, entries to learn from), or None if no cycle
-    ended."""
-    if cycles[0] <= seen[0] and cycles[1] <= seen[1]:
-        return None
+                       rms_tel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cycle-end step both ILC controllers share, once `cycle_ended`: close the legs'
+    cycles that ended (`close_cycles`), report their RMS in `rms_tel` and remember the
+    counts; returns (rms, entries to learn from)."""
     ended = legs_that_ended(cycles, seen)
     rms, closed, learn = close_cycles(sum_sq, count, ended, complete, normaliser)
     rms_tel[closed] = rms[closed]

@@ -18,8 +18,9 @@ TRACKING = VectorLayout(
     valid=1,  # 1 in every output; 0 in the hold before the first tick (no previous point)
 )
 # The layout's parts as plain ints, which the compiled tick freezes.
-REF0, ERR0, PROGRESS0, VALID = (TRACKING.parts[p].start
-                                for p in ("ref", "err", "progress", "valid"))
+(REF0, REF1), (ERR0, ERR1), (PROGRESS0, PROGRESS1) = (TRACKING.span(p)
+                                                       for p in ("ref", "err", "progress"))
+VALID = TRACKING.index("valid")
 
 
 class PathTracker(LeafSystem):
@@ -36,7 +37,7 @@ class PathTracker(LeafSystem):
 
     def __init__(self, path_points: np.ndarray, tie: float):
         super().__init__()
-        self._projector = PathProjector(path_points, tie)
+        self._path = PathProjector(path_points, tie).kernel_arguments  # built once
         self._q = self.DeclareVectorInputPort("joint.position", N_JOINTS)
         self._previous = self.DeclareVectorInputPort("tracking.previous", TRACKING.size)
         self.DeclareVectorOutputPort("tracking", BasicVector(TRACKING.size), self._calc,
@@ -44,7 +45,7 @@ class PathTracker(LeafSystem):
 
     def _calc(self, context, output) -> None:
         track_tick(self._q.Eval(context), self._previous.Eval(context),
-                   *self._projector.kernel_arguments, output.get_mutable_value())
+                   *self._path, output.get_mutable_value())
 
 
 @jit
@@ -53,7 +54,7 @@ def track_tick(q, previous, x, y, dx, dy, inv_len_sq, tie, t, d, out) -> None:
     progress where it is valid."""
     s_prev = np.full(N_LEGS, -1.0)
     if previous[VALID] > 0.5:
-        s_prev[:] = previous[PROGRESS0:PROGRESS0 + N_LEGS]
-    track_legs(q, s_prev, x, y, dx, dy, inv_len_sq, tie, t, d, out[REF0:REF0 + N_JOINTS],
-               out[ERR0:ERR0 + N_JOINTS], out[PROGRESS0:PROGRESS0 + N_LEGS])
+        s_prev[:] = previous[PROGRESS0:PROGRESS1]
+    track_legs(q, s_prev, x, y, dx, dy, inv_len_sq, tie, t, d, out[REF0:REF1], out[ERR0:ERR1],
+               out[PROGRESS0:PROGRESS1])
     out[VALID] = 1.0

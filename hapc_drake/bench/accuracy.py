@@ -42,6 +42,30 @@ def comparison_ratios(summaries: dict[str, dict], loaded: LoadedScenario) -> dic
             for m in METRICS if row[f"{SHORT[m]}_norm"] is not None}
 
 
+def run_metrics(loaded: LoadedScenario, plant: PlantConfig, duration_s: float | None = None
+                ) -> tuple[dict[str, float], dict[str, float]]:
+    """Simulate every variant the scenario runs with `plant`: their headline metrics (names
+    prefixed 'VARIANT.' where it runs several, plus the comparison's ratios as 'ratio.…'), and
+    the wall and simulated seconds of all of them."""
+    from hapc_drake.comparison.runner import variant_scenario
+    from hapc_drake.results.tables import align, summary
+    from hapc_drake.sim.simulate import simulate
+
+    variants = loaded.scenario.variants or [loaded.scenario.controller.variant]
+    summaries, wall, simulated = {}, 0.0, 0.0
+    for variant in variants:
+        case = with_plant(variant_scenario(loaded, variant) if loaded.scenario.variants
+                          else loaded, plant)
+        log = simulate(case, duration_s=duration_s)
+        wall, simulated = wall + log.wall_s["simulate"], simulated + log.wall_s["simulated"]
+        summaries[variant] = summary(align(log, len(case.scenario.channels)), case, log.wall_s)
+    values = {f"{v}.{k}" if len(variants) > 1 else k: x
+              for v, s in summaries.items() for k, x in headline_metrics(s).items()}
+    if len(variants) > 1:
+        values.update({f"ratio.{k}": x for k, x in comparison_ratios(summaries, loaded).items()})
+    return values, {"simulate_s": wall, "simulated_s": simulated}
+
+
 @dataclass
 class Deviation:
     """One metric at the default plant against the reference."""
