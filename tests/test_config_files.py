@@ -79,7 +79,7 @@ def test_unknown_top_level_key(tmp_path):
     path = scenario_file(tmp_path, "seed: 1", "seed: 1\nbogus: 3")
     allowed = ", ".join(f.name for f in dc.fields(Scenario))
     assert allowed == ("name, description, subject, seed, duration_s, channels, variants, "
-                       "reported_changes_percent, controller, human, plant, "
+                       "reported_changes_percent, controller, human, plant, treadmill, "
                        "true_muscle_overrides, rig")
     assert_config_error(path, "bogus", f"unknown key; allowed keys here: {allowed}")
 
@@ -205,6 +205,15 @@ def test_unknown_variant(tmp_path):
     path = scenario_file(tmp_path, "variant: HAPC", "variant: PID")
     assert_config_error(path, "controller.variant", "one of ['HAPC', 'HPC', 'EPC', 'FPC']",
                         "(got 'PID')")
+
+
+def test_unknown_exo_rate_reading(tmp_path):
+    path = scenario_file(tmp_path, "variant: HAPC", "variant: HAPC\n  exo_rate: backward")
+    assert_config_error(path, "controller.exo_rate", "one of ['measured', 'sampled_difference']",
+                        "(got 'backward')")
+    path = scenario_file(tmp_path, "variant: HAPC", "variant: HAPC\n  exo_rate: sampled_difference")
+    assert load_scenario(str(path)).scenario.controller.exo_rate == "sampled_difference"
+    assert ControllerConfig().exo_rate == "sampled_difference"  # the default
 
 
 # --- channels ---------------------------------------------------------------------------------

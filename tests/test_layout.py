@@ -35,7 +35,7 @@ def test_agent_layouts_tile_their_vectors():
     """Each layout's parts are contiguous and cover the vector (sizes by hand: 4 joints, 2 legs,
     8 phase-and-joint entries, k channels)."""
     k = 8
-    expected = {TRACKING: 11, GAIT: 8, EXO_TELEMETRY: 20, EXO_MEMORY: 26,
+    expected = {TRACKING: 15, GAIT: 8, EXO_TELEMETRY: 20, EXO_MEMORY: 26,
                 fes_telemetry_layout(k): 3 * k + 12, fes_memory_layout(k): k + 18}
     for layout, size in expected.items():
         assert layout.size == size, layout

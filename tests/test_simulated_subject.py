@@ -111,6 +111,7 @@ def test_port_contract(loaded):
     assert station.GetInputPort("fes.pulse_width").size() == k
     assert station.GetOutputPort("station.fault").Allocate().get_value().code == "none"
     assert controller.GetInputPort("joint.position").size() == 4
+    assert controller.GetInputPort("joint.velocity").size() == 4  # the exo's Δq̇_e
     assert controller.GetOutputPort("exo.torque").size() == 4
     assert controller.GetOutputPort("fes.pulse_width").size() == k
     # the rig's RehaMove3 has 4 channels: the 8 simulated ones are refused before any device

@@ -6,7 +6,7 @@ import pytest
 from conftest import tick
 
 from hapc_drake.agents.band_adapter import BandAdapter
-from hapc_drake.agents.exo_controller import EXO_TELEMETRY, ExoController
+from hapc_drake.agents.exo_controller import EXO_TELEMETRY, RATE_FILTER_HZ, ExoController
 from hapc_drake.agents.fes_controller import FesController
 from hapc_drake.agents.gait_fsm import GAIT, GaitFSM
 from hapc_drake.agents.path_tracker import TRACKING, PathTracker
@@ -44,6 +44,9 @@ def test_path_tracker_projects_onto_the_closest_point():
     assert y[TRACKING.progress][0] == pytest.approx(30.5 / 100)
     assert y[TRACKING.progress][1] == pytest.approx(0.70)
     assert y[TRACKING.valid][0] == 1.0
+    along = (points[31] - points[30]) / np.linalg.norm(points[31] - points[30])
+    np.testing.assert_allclose(y[TRACKING.tangent][:2], along, atol=1e-12)
+    assert np.linalg.norm(y[TRACKING.tangent][2:]) == pytest.approx(1.0)
     # moving the leg back 10 segments: the closest point follows it (no timing imposed)
     previous.FixValue(context, y)
     q[:2] = points[20]
@@ -213,15 +216,19 @@ def test_fes_disabled_and_non_adaptive(bank):
     np.testing.assert_array_equal(gamma, 1.0)
 
 
-def make_exo(**kwargs):
-    exo = ExoController(np.array([4.0, 0.7, 4.0, 0.7]), np.array([1, 1, 0, 0], dtype=bool),
+def make_exo(fes_joints=(1, 1, 0, 0), torque_limit=50.0, **kwargs):
+    """An ExoController (hip inertia 4, knee 0.7 kg·m²) and its context, the joints still."""
+    exo = ExoController(np.array([4.0, 0.7, 4.0, 0.7]), np.array(fes_joints, dtype=bool),
                         period_s=DT, r_db=R_DB, normaliser=R_DB, phi=0.95, K0=340.0,
-                        torque_limit=50.0, **kwargs)
-    return exo, exo.CreateDefaultContext()
+                        torque_limit=torque_limit, **kwargs)
+    context = exo.CreateDefaultContext()
+    exo.GetInputPort("joint.velocity").FixValue(context, np.zeros(4))
+    return exo, context
 
 
 def test_exo_pd_outside_band_by_hand():
-    exo, context = make_exo()
+    """The sampled-difference reading: Δq̇_e is the filtered one-tick difference of Δq_e."""
+    exo, context = make_exo(rate="sampled_difference")
     err = np.deg2rad([8.0, 1.0, 8.0, 1.0])
     exo.GetInputPort("tracking").FixValue(context, tracking_vector(err))
     exo.GetInputPort("gait").FixValue(context, gait_vector())
@@ -241,6 +248,81 @@ def test_exo_pd_outside_band_by_hand():
         tick(exo, context)
     tau = exo.GetOutputPort("exo.torque").Eval(context)
     assert tau[0] == pytest.approx(340.0 * dq_hip_r, rel=1e-6)
+
+
+def test_exo_measured_rate_by_hand():
+    """The default reading: Δq̇_e = −(I − t̂t̂ᵀ)q̇ from joint.velocity and the path's tangent,
+    outside the band; a velocity along the path is not damped."""
+    exo, context = make_exo()
+    err = np.deg2rad([8.0, 8.0, 8.0, 1.0])
+    tangent = [0.6, 0.8, 1.0, 0.0]
+    velocity = np.array([1.0, 0.0, 0.0, 2.0])  # left knee: normal to its path, inside the band
+    exo.GetInputPort("tracking").FixValue(context, TRACKING.pack(
+        err=err, tangent=tangent, progress=(0.1, 0.6)))
+    exo.GetInputPort("joint.velocity").FixValue(context, velocity)
+    exo.GetInputPort("gait").FixValue(context, gait_vector())
+    exo.GetInputPort("r_fesb").FixValue(context, [R0])
+    tick(exo, context)
+    tau = exo.GetOutputPort("exo.torque").Eval(context)
+    dq = np.deg2rad([2.0, 2.0, 6.0, 0.0])  # bands 6° (FES) on the right, 2° on the left
+    rate = np.array([-0.64, 0.48, 0.0, 0.0])  # t̂·(t̂ᵀq̇) − q̇; left hip: q̇ along the path
+    B = 2.0 * np.sqrt([4.0, 0.7, 4.0, 0.7]) * np.sqrt(340.0)
+    np.testing.assert_allclose(tau, 340.0 * dq + B * rate, rtol=1e-12)
+    with pytest.raises(ValueError, match="one of \\['measured', 'sampled_difference'\\]"):
+        make_exo(rate="backward")
+
+
+def branch_jump_torques(rate: str) -> tuple[np.ndarray, np.ndarray]:
+    """The right knee's exo torque and Δq_e over a recorded sequence crossing between two
+    branches of a thin closed path (knee 0° and 8°, hip 0–40°): the hip held at 20°, the knee
+    rising 0.1° per tick from 1° to 7° (10°/s, normal to both branches), so the closest point
+    jumps from the lower branch to the upper one once the upper is closer by the tie (0.25°).
+    PathTracker → ExoController at each tick, as in the controller Diagram."""
+    path = np.deg2rad([[0.0, 0.0], [40.0, 0.0], [40.0, 8.0], [0.0, 8.0]])
+    tracker = PathTracker(path, tie=np.deg2rad(0.25))
+    tracker_context = tracker.CreateDefaultContext()
+    exo, context = make_exo(fes_joints=(0, 0, 0, 0), torque_limit=1e4, rate=rate)
+    exo.GetInputPort("gait").FixValue(context, gait_vector())
+    exo.GetInputPort("r_fesb").FixValue(context, [R0])
+    velocity = np.deg2rad([0.0, 10.0, 0.0, 0.0])
+    exo.GetInputPort("joint.velocity").FixValue(context, velocity)
+    previous = np.zeros(TRACKING.size)
+    torque, dq_e = [], []
+    for n in range(60):
+        q = np.deg2rad([20.0, 1.0 + 0.1 * n, 20.0, 0.0])  # the left leg rests on the path
+        tracker.GetInputPort("joint.position").FixValue(tracker_context, q)
+        tracker.GetInputPort("tracking.previous").FixValue(tracker_context, previous)
+        previous = tracker.GetOutputPort("tracking").Eval(tracker_context).copy()
+        exo.GetInputPort("tracking").FixValue(context, previous)
+        tick(exo, context)
+        torque.append(exo.GetOutputPort("exo.torque").Eval(context)[1])
+        dq_e.append(exo.GetOutputPort("telemetry").Eval(context)[EXO_TELEMETRY.dq_e][1])
+    return np.array(torque), np.array(dq_e)
+
+
+def test_a_branch_jump_of_the_closest_point_injects_no_damping_when_measured():
+    """Measured: the damping part τ − K·Δq_e is −B·q̇ on every tick outside the band, the jump
+    included; the sampled difference turns the jump of Δq_e into a damping impulse."""
+    tau, dq = branch_jump_torques("measured")
+    jump = int(np.argmax(np.abs(np.diff(dq)))) + 1
+    assert dq[jump - 1] < 0.0 < dq[jump]  # lower branch (ε < 0), then the upper one
+    # knee 4.1° → 4.2°: Δq_e from −(4.1° − 2°) (lower branch, 2° band) to 8° − 4.2° − 2°
+    assert np.rad2deg([dq[jump - 1], dq[jump]]) == pytest.approx([-2.1, 1.8])
+    B = 2.0 * np.sqrt(0.7) * np.sqrt(340.0)
+    outside = dq != 0.0
+    damping = tau - 340.0 * dq
+    np.testing.assert_allclose(damping[outside], -B * np.deg2rad(10.0), rtol=1e-9)
+    tau_s, dq_s = branch_jump_torques("sampled_difference")
+    np.testing.assert_array_equal(dq_s, dq)  # the same error: only the rate differs
+    damping_s = tau_s - 340.0 * dq_s
+    v, steady = np.deg2rad(10.0), abs(damping[jump])
+    assert damping_s[jump - 1] == pytest.approx(-steady, rel=1e-3)  # smooth motion: alike
+    # the filter, at −v before the jump, takes the jump's difference quotient: an impulse
+    alpha = DT / (1.0 / (2.0 * np.pi * RATE_FILTER_HZ) + DT)
+    impulse = B * (-v + alpha * ((dq[jump] - dq[jump - 1]) / DT + v))
+    assert damping_s[jump] == pytest.approx(impulse, rel=1e-3)
+    assert damping_s[jump] > 15 * steady
+    assert damping_s[jump + 10] == pytest.approx(-steady, abs=0.01 * impulse)  # decayed
 
 
 def test_exo_stiffness_ilc_and_variants():

@@ -14,12 +14,13 @@ TRACKING = VectorLayout(
     "tracking",
     ref=N_JOINTS,  # reference point q_ref (rad)
     err=N_JOINTS,  # path error ε = q_ref − q_act (rad)
+    tangent=N_JOINTS,  # per leg the (hip, knee) unit tangent of the path at q_ref
     progress=N_LEGS,  # s per leg in [0, 1)
     valid=1,  # 1 in every output; 0 in the hold before the first tick (no previous point)
 )
 # The layout's parts as plain ints, which the compiled tick freezes.
-(REF0, REF1), (ERR0, ERR1), (PROGRESS0, PROGRESS1) = (TRACKING.span(p)
-                                                       for p in ("ref", "err", "progress"))
+(REF0, REF1), (ERR0, ERR1), (TANGENT0, TANGENT1), (PROGRESS0, PROGRESS1) = (
+    TRACKING.span(p) for p in ("ref", "err", "tangent", "progress"))
 VALID = TRACKING.index("valid")
 
 
@@ -56,5 +57,5 @@ def track_tick(q, previous, x, y, dx, dy, inv_len_sq, tie, t, d, out) -> None:
     if previous[VALID] > 0.5:
         s_prev[:] = previous[PROGRESS0:PROGRESS1]
     track_legs(q, s_prev, x, y, dx, dy, inv_len_sq, tie, t, d, out[REF0:REF1], out[ERR0:ERR1],
-               out[PROGRESS0:PROGRESS1])
+               out[TANGENT0:TANGENT1], out[PROGRESS0:PROGRESS1])
     out[VALID] = 1.0

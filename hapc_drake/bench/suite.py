@@ -92,8 +92,8 @@ def accuracy_vs_reference(loaded: LoadedScenario, log, duration_s: float | None)
 
 
 def case_controller_tick(loaded: LoadedScenario, seconds: float) -> dict:
-    """The controller Diagram alone, fed recorded joint angles (a zero-order-hold trajectory
-    source, C++) at 100 Hz: wall time per tick, median over blocks of 100 ticks."""
+    """The controller Diagram alone, fed recorded joint angles and their rates (zero-order-hold
+    trajectory sources, C++) at 100 Hz: wall time per tick, median over blocks of 100 ticks."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import TrajectorySource
@@ -105,10 +105,13 @@ def case_controller_tick(loaded: LoadedScenario, seconds: float) -> dict:
 
     recorded = align(simulate(loaded, duration_s=seconds), len(loaded.scenario.channels))
     builder = DiagramBuilder()
-    source = builder.AddSystem(TrajectorySource(
-        PiecewisePolynomial.ZeroOrderHold(recorded.time - recorded.time[0], recorded.q.T)))
     controller = builder.AddSystem(make_controller(loaded))
-    builder.Connect(source.get_output_port(), controller.GetInputPort("joint.position"))
+    t_rec = recorded.time - recorded.time[0]
+    for name, values in (("joint.position", recorded.q),
+                         ("joint.velocity", np.gradient(recorded.q, recorded.time, axis=0))):
+        source = builder.AddSystem(TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold(t_rec, values.T)))
+        builder.Connect(source.get_output_port(), controller.GetInputPort(name))
     simulator = Simulator(builder.Build())
     period = 1.0 / loaded.scenario.controller.rate_hz
     simulator.AdvanceTo(period)  # loads the compiled kernels

@@ -10,19 +10,22 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from hapc_drake.body.treadmill import ANKLE_JOINTS, add_treadmill
 from hapc_drake.config.data_files import models_dir
 from hapc_drake.config.model_folder import SDF_FILE
-from hapc_drake.config.scenario import ERROR_CONTROLLED, PlantConfig
+from hapc_drake.config.scenario import ERROR_CONTROLLED, PlantConfig, TreadmillConfig
 from hapc_drake.config.subject import Subject
+from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.ports import JOINT_NAMES
 
 MODEL_FILE = "leg_h3.sdf"
 REFERENCE_MASS_KG = 75.1646  # gait10dof18musc total mass
 REFERENCE_HEIGHT_M = 1.80  # stature of the generic gait2392/gait1018 subject
-PELVIS_HEIGHT_M = 1.0  # the pelvis is held on a body-weight-support frame this high
+PELVIS_HEIGHT_M = 1.0  # the suspended leg's pelvis is held on a frame this high
 SDF_JOINT = {"right_hip": "hip_r", "right_knee": "knee_r",
              "left_hip": "hip_l", "left_knee": "knee_l"}
 
@@ -57,18 +60,48 @@ def scaled_model_sdf(subject: Subject) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def add_leg_plant(builder: DiagramBuilder, subject: Subject, config: PlantConfig
-                  ) -> MultibodyPlant:
-    """Add the scaled leg + exo plant (pelvis welded to the world, z up) to `builder`."""
+def welded_ankles(sdf: str) -> str:
+    """The model's SDF with its ankles welded at angle 0 (the suspended leg's feet)."""
+    root = ET.fromstring(sdf)
+    for joint in root.iter("joint"):
+        if joint.get("name") in ANKLE_JOINTS:
+            joint.set("type", "fixed")
+            for child in [c for c in joint if c.tag in ("axis", "pose")]:
+                joint.remove(child)
+    return ET.tostring(root, encoding="unicode")
+
+
+def add_leg_plant(builder: DiagramBuilder, subject: Subject, config: PlantConfig,
+                  treadmill: TreadmillConfig | None = None,
+                  servo: tuple[float, float, float] | None = None) -> MultibodyPlant:
+    """Add the scaled leg + exo plant (z up) to `builder`: on the treadmill of `treadmill`
+    (hapc_drake.body.treadmill), or suspended (pelvis welded to the world, ankles welded)
+    when it is None or says `suspended`. `servo` (kp N·m/rad, kd N·m·s/rad, limit N·m) makes
+    the hip and knee motors stiff position servos (the walking torques' derivation)."""
+    walking = treadmill is not None and not treadmill.suspended
     plant_config = MultibodyPlantConfig(
-        time_step=config.time_step_s, discrete_contact_approximation=config.discrete_solver
-    )
+        time_step=config.time_step_s, discrete_contact_approximation=config.discrete_solver,
+        contact_model="point")
     plant, _ = AddMultibodyPlant(plant_config, builder)
     parser = Parser(plant)
-    (model,) = parser.AddModelsFromString(scaled_model_sdf(subject), "sdf")
+    sdf = scaled_model_sdf(subject)
+    if ANKLE_JOINTS[0] not in sdf:
+        raise ConfigError(Path(subject.model) / SDF_FILE, "ankle_r",
+                          "an ankle joint (this file was written by an older hapc model "
+                          "import): import the model again")
+    (model,) = parser.AddModelsFromString(sdf if walking else welded_ankles(sdf), "sdf")
     # OpenSim frames are y-up; rotate +90° about x so that y maps to the world's z (up).
-    X_WP = RigidTransform(RotationMatrix.MakeXRotation(np.pi / 2), [0.0, 0.0, PELVIS_HEIGHT_M])
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("pelvis", model), X_WP)
+    upright = RotationMatrix.MakeXRotation(np.pi / 2)
+    if walking:
+        add_treadmill(plant, model, treadmill, RigidTransform(upright, [0.0, 0.0, 0.0]),
+                      subject.mass_kg)
+        for name in JOINT_NAMES if servo else ():
+            motor = plant.GetJointActuatorByName(SDF_JOINT[name], model)
+            motor.set_controller_gains(PdControllerGains(p=servo[0], d=servo[1]))
+            motor.set_effort_limit(servo[2])
+    else:
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("pelvis", model),
+                         RigidTransform(upright, [0.0, 0.0, PELVIS_HEIGHT_M]))
     plant.Finalize()
     return plant
 
@@ -88,17 +121,18 @@ def joint_limits(plant: MultibodyPlant) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=8)
-def _model(mass_kg: float, height_m: float, model: str):
+def _model(mass_kg: float, height_m: float, model: str, walking: bool):
     builder = DiagramBuilder()
     subject = Subject(mass_kg=mass_kg, height_m=height_m, model=model)
-    plant = add_leg_plant(builder, subject, PlantConfig())
+    plant = add_leg_plant(builder, subject, PlantConfig(), TreadmillConfig(suspended=not walking))
     return plant, plant.CreateDefaultContext()
 
 
-def model_for_computations(subject: Subject):
+def model_for_computations(subject: Subject, walking: bool = False):
     """A (plant, context) of the subject's leg + exo model for computations (mass matrix,
-    inverse dynamics), built once per body size and model; callers set the state they need."""
-    return _model(subject.mass_kg, subject.height_m, subject.model)
+    inverse dynamics; `walking`: with the ankles and the treadmill), built once per body size
+    and model; callers set the state they need."""
+    return _model(subject.mass_kg, subject.height_m, subject.model, walking)
 
 
 def _mass_matrix(subject: Subject, q: np.ndarray) -> np.ndarray:

@@ -12,6 +12,10 @@ from hapc_drake.config.typed_yaml import Checker, check_ranges, load_typed, rang
 from hapc_drake.ports import LEGS
 
 VARIANTS = ("HAPC", "HPC", "EPC", "FPC")
+ACTIONS = ("extension", "flexion")
+# The exo's readings of Δq̇_e: from the measured joint velocity (the reference point moving
+# along the path with the joints' projection), or the sampled backward difference of Δq_e.
+EXO_RATES = ("measured", "sampled_difference")
 
 
 @dc.dataclass
@@ -31,6 +35,7 @@ class ControllerConfig:
     stim_frequency_hz: float = ranged(25.0, 1.0, 99.0, "Hz (Riener's model holds below 100 Hz)")
     exo_torque_limit_nm: float = ranged(50.0, 0.0, 50.0, "N·m (the H3's set-point limit)")
     path_tie_tolerance_deg: float = ranged(0.25, 0.0, 2.0, "deg")
+    exo_rate: str = "sampled_difference"
 
 
 @dc.dataclass
@@ -48,12 +53,28 @@ class Deviation:
 
 
 @dc.dataclass
+class Deficit:
+    """A weakness of the walking patient: over a raised-cosine window of their gait phase
+    (`phase` its centre, `width` its half-width, cycle fractions) the recorded torque of
+    `action` (extension or flexion) at `joint` falls to `strength` of it at the centre."""
+
+    joint: str = "knee"
+    action: str = "extension"
+    phase: float = ranged(0.2, 0.0, 1.0, high_open=True)
+    width: float = ranged(0.15, 0.01, 0.5)
+    strength: float = ranged(0.5, 0.0, 1.0, "(fraction of the recorded torque)")
+
+
+@dc.dataclass
 class Behaviour:
-    """One stretch of the human's behaviour, lasting `cycles` of their own gait cycles."""
+    """One stretch of the human's behaviour, lasting `cycles` of their own gait cycles: the
+    intended trajectory's `deviations` from the path and, on the treadmill, the `deficits`
+    of the recorded torques."""
 
     name: str = "behaviour"
     cycles: int = ranged(32, 1, 100_000, "cycles")
     deviations: list[Deviation] = dc.field(default_factory=list)
+    deficits: list[Deficit] = dc.field(default_factory=list)
     stiffness_scale: float = ranged(1.0, 0.0, 10.0)
     feedforward_scale: float = ranged(1.0, 0.0, 2.0)
 
@@ -96,6 +117,30 @@ class PlantConfig:
     integrator: str = "runge_kutta2"
     max_step_s: float = ranged(0.01, 1e-5, 0.01, "s")
     accuracy: float = ranged(1e-3, 1e-10, 0.1, "(relative; error-controlled integrators)")
+
+
+@dc.dataclass
+class TreadmillConfig:
+    """Where the simulated patient walks (hapc_drake.body.treadmill).
+
+    On the treadmill (the default) the pelvis rides on a vertical rail (fore-aft and pitch
+    held, as by a treadmill exoskeleton's harness), the feet touch a moving belt through
+    compliant point contact with Coulomb friction, a constant-force harness carries
+    `body_weight_support` of the subject's weight, and the H3's ankles follow a gait-phase
+    schedule. `suspended: true` is the leg in the air: pelvis welded, no ground, ankles welded.
+    `belt_speed_m_s` null: the speed at which the subject's intended stance foot moves back
+    at their mean cadence (their own walking speed on the belt).
+    """
+
+    suspended: bool = True
+    body_weight_support: float = ranged(0.0, 0.0, 0.9, "(fraction of body weight)")
+    belt_speed_m_s: float | None = ranged(None, 0.0, 3.0, "m/s")
+    friction: float = ranged(0.8, 0.1, 2.0, "(Coulomb coefficient, shoe on belt)")
+    contact_stiffness_n_per_m: float = ranged(1e5, 1e3, 1e7, "N/m (per contact sphere)")
+    contact_dissipation_s_per_m: float = ranged(2.0, 0.0, 50.0, "s/m (Hunt-Crossley)")
+    ankle_kp_nm_per_rad: float = ranged(400.0, 0.0, 5000.0, "N·m/rad")
+    ankle_kd_nm_s_per_rad: float = ranged(10.0, 0.0, 500.0, "N·m·s/rad")
+    ankle_torque_limit_nm: float = ranged(150.0, 1.0, 500.0, "N·m")
 
 
 @dc.dataclass
@@ -160,6 +205,7 @@ class Scenario:
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
     human: HumanConfig = dc.field(default_factory=HumanConfig)
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    treadmill: TreadmillConfig = dc.field(default_factory=TreadmillConfig)
     true_muscle_overrides: dict[str, dict[str, float]] = dc.field(default_factory=dict)
     rig: RigConfig = dc.field(default_factory=RigConfig)
 
@@ -207,6 +253,7 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     check_ranges(s, check)
     c = check.at("controller")
     c.one_of(s.controller, "variant", VARIANTS)
+    c.one_of(s.controller, "exo_rate", EXO_RATES)
     c.require(s.controller.r_fesb0_deg >= s.controller.r_db_deg, "r_fesb0_deg",
               f"≥ r_db_deg = {s.controller.r_db_deg} (FES acts before the robot)",
               s.controller.r_fesb0_deg)
@@ -244,7 +291,16 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     for i, b in enumerate(s.human.behaviours):
         for j, d in enumerate(b.deviations):
             h.at(f"behaviours[{i}].deviations[{j}]").one_of(d, "joint", JOINTS)
+        for j, d in enumerate(b.deficits):
+            h.at(f"behaviours[{i}].deficits[{j}]").one_of(d, "joint", JOINTS)
+            h.at(f"behaviours[{i}].deficits[{j}]").one_of(d, "action", ACTIONS)
     p = check.at("plant")
+    p.require(s.treadmill.suspended or s.plant.time_step_s > 0.0, "time_step_s",
+              "> 0 on the treadmill (foot contact needs the discrete plant; 0, the continuous "
+              "plant, is for treadmill.suspended: true)", s.plant.time_step_s)
+    p.require(s.treadmill.suspended or s.plant.discrete_solver == "sap", "discrete_solver",
+              "sap on the treadmill (its ankle and belt motors are SAP's implicit PD)",
+              s.plant.discrete_solver)
     p.one_of(s.plant, "discrete_solver", ("sap", "tamsi"))
     p.one_of(s.plant, "integrator", INTEGRATORS)
     tick_ms = 1e3 / s.controller.rate_hz

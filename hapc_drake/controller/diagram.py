@@ -15,7 +15,10 @@ from hapc_drake.config.muscle_bank import MuscleBank
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.controller.variants import VARIANT_FLAGS
-from hapc_drake.ports import N_JOINTS
+from hapc_drake.ports import N_JOINTS, STATION_INPUTS
+
+# The station outputs the controller reads (hapc_drake.ports), by the same names.
+CONTROLLER_INPUTS = ("joint.position", "joint.velocity")
 
 
 def controller_bank(loaded: LoadedScenario) -> MuscleBank:
@@ -25,10 +28,10 @@ def controller_bank(loaded: LoadedScenario) -> MuscleBank:
 
 
 def make_controller(loaded: LoadedScenario) -> Diagram:
-    """The controller Diagram with input joint.position (the path error's rate is taken from
-    its samples, so measured velocity is not needed) and outputs
-    exo.torque, fes.pulse_width plus telemetry (tracking, gait, exo.telemetry,
-    fes.telemetry, fes.fitness, r_fesb)."""
+    """The controller Diagram with inputs CONTROLLER_INPUTS (joint.position, rad, for the path
+    error; joint.velocity, rad/s, for the exo's rate of it) and outputs exo.torque,
+    fes.pulse_width plus telemetry (tracking, gait, exo.telemetry, fes.telemetry, fes.fitness,
+    r_fesb)."""
     s = loaded.scenario
     c = s.controller
     flags = VARIANT_FLAGS[c.variant]
@@ -55,11 +58,13 @@ def make_controller(loaded: LoadedScenario) -> Diagram:
     exo = builder.AddNamedSystem("exo_controller", ExoController(
         joint_inertias(loaded.subject), fes_joints, period_s=period, r_db=r_db,
         normaliser=normaliser, phi=c.phi_e, K0=c.k0_nm_per_rad,
-        torque_limit=c.exo_torque_limit_nm, enabled=flags.exo, adaptive=flags.adapt_exo))
+        torque_limit=c.exo_torque_limit_nm, enabled=flags.exo, adaptive=flags.adapt_exo,
+        rate=c.exo_rate))
     band = builder.AddNamedSystem("band_adapter", BandAdapter(
         bank.size, r_fesb0, r_db, period_s=period, adaptive=flags.adapt_band and flags.fes))
 
     builder.ExportInput(tracker.GetInputPort("joint.position"), "joint.position")
+    builder.ExportInput(exo.GetInputPort("joint.velocity"), "joint.velocity")
     tracking = tracker.GetOutputPort("tracking")
     for system in (fsm, fes, exo):
         builder.Connect(tracking, system.GetInputPort("tracking"))
@@ -77,3 +82,12 @@ def make_controller(loaded: LoadedScenario) -> Diagram:
     builder.ExportOutput(fes.GetOutputPort("fitness"), "fes.fitness")
     builder.ExportOutput(band.GetOutputPort("r_fesb"), "r_fesb")
     return builder.Build()
+
+
+def connect_station(builder: DiagramBuilder, station: Diagram, controller: Diagram) -> None:
+    """Wire a station and the controller by port name: the joints the controller reads
+    (CONTROLLER_INPUTS) and the commands it sends (STATION_INPUTS)."""
+    for name in CONTROLLER_INPUTS:
+        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
+    for name in STATION_INPUTS:
+        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))

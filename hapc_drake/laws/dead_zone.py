@@ -1,4 +1,4 @@
-"""Dead-zone (band) on the path error, paper eq. (2)."""
+"""Dead-zone (band) on the path error, paper eq. (2), and its rate."""
 
 from hapc_drake.laws.jit import jit
 
@@ -12,6 +12,13 @@ def dead_zone(err: float, r: float) -> float:
     if err < -r:
         return err + r
     return 0.0
+
+
+@jit
+def dead_zone_rate(err: float, r: float, err_rate: float) -> float:
+    """Rate of `dead_zone(err, r)` for an error changing at err_rate: err_rate outside the
+    band, 0 inside (where the dead zone is flat)."""
+    return err_rate if abs(err) > r else 0.0
 
 
 @jit

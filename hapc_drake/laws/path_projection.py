@@ -81,6 +81,15 @@ def project(x: np.ndarray, y: np.ndarray, dx: np.ndarray, dy: np.ndarray,
     return x[b] + t[b] * dx[b], y[b] + t[b] * dy[b], ((b + t[b]) / n) % 1.0, b, d[b]
 
 
+@jit
+def unit_tangent(dx: float, dy: float) -> tuple[float, float]:
+    """A segment's direction (dx, dy) scaled to unit length; (0, 0) for a zero-length one."""
+    norm = math.sqrt(dx * dx + dy * dy)
+    if norm > 0.0:
+        return dx / norm, dy / norm
+    return 0.0, 0.0
+
+
 class PathProjector:
     """A closed path prepared for projection: per-segment arrays and scratch space, so a
     100 Hz tick allocates nothing. `tie` (rad) is how much closer another branch must be
@@ -104,9 +113,7 @@ class PathProjector:
         leg; s_prev < 0: no previous reference point."""
         p0, p1, s, b, dist_sq = project(*self._arrays, self.tie, s_prev, q0, q1,
                                         *self._scratch)
-        dxb, dyb = self._arrays[2][b], self._arrays[3][b]
-        norm = math.sqrt(dxb * dxb + dyb * dyb)
-        tx, ty = (dxb / norm, dyb / norm) if norm > 0.0 else (0.0, 0.0)
+        tx, ty = unit_tangent(self._arrays[2][b], self._arrays[3][b])
         return p0, p1, s, b, tx, ty, math.sqrt(dist_sq)
 
     @property
@@ -117,13 +124,16 @@ class PathProjector:
 
 
 @jit
-def track_legs(q, s_prev, x, y, dx, dy, inv_len_sq, tie, t, d, ref, err, progress) -> None:
-    """`project` for each leg (joints 2·leg, 2·leg + 1) into the output arrays."""
+def track_legs(q, s_prev, x, y, dx, dy, inv_len_sq, tie, t, d, ref, err, tangent,
+               progress) -> None:
+    """`project` for each leg (joints 2·leg, 2·leg + 1) into the output arrays; `tangent` is
+    the unit tangent of the segment the reference point lies on."""
     for leg in range(s_prev.shape[0]):
         h, k = 2 * leg, 2 * leg + 1
-        p0, p1, s, _, _ = project(x, y, dx, dy, inv_len_sq, tie, s_prev[leg], q[h], q[k], t, d)
+        p0, p1, s, b, _ = project(x, y, dx, dy, inv_len_sq, tie, s_prev[leg], q[h], q[k], t, d)
         ref[h], ref[k] = p0, p1
         err[h], err[k] = p0 - q[h], p1 - q[k]
+        tangent[h], tangent[k] = unit_tangent(dx[b], dy[b])
         progress[leg] = s
 
 

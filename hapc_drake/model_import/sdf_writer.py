@@ -20,6 +20,7 @@ MODEL_NAME = "leg_h3"
 # project, Ajay Seth et al., CC BY 3.0). A model's own sizes over these scale them.
 GAIT1018_SIZE_M = {"pelvis": 0.0835, "femur": 0.3958207, "tibia": 0.43}
 SKIN = "0.8 0.7 0.6 0.5"
+ANKLE_RANGE_RAD = np.deg2rad([-30.0, 30.0])  # the H3's ankle range (dorsiflexion +)
 EXO_BLUE = "0.2 0.3 0.8 1"
 
 
@@ -102,12 +103,13 @@ def _link(name: str, pose: np.ndarray, mass: MassProperties, visual: list[str]) 
 
 
 def _pin(name: str, parent: str, child: str, pivot: np.ndarray, axis: str,
-         limits: np.ndarray) -> list[str]:
+         limits: np.ndarray, effort: float = H3_TORQUE_LIMIT_NM) -> list[str]:
+    """A revolute joint; `effort` 0 declares no motor (the parser adds none)."""
     return [f'    <joint name="{name}" type="revolute">',
             f"      <parent>{parent}</parent><child>{child}</child>",
             f"      <pose>{_xyz(pivot)} 0 0 0</pose>",
             f"      <axis><xyz>{axis}</xyz><limit><lower>{limits[0]:.6f}</lower><upper>"
-            f"{limits[1]:.6f}</upper><effort>{H3_TORQUE_LIMIT_NM:g}</effort></limit></axis>",
+            f"{limits[1]:.6f}</upper><effort>{effort:g}</effort></limit></axis>",
             "    </joint>"]
 
 
@@ -144,7 +146,10 @@ def _leg_lines(g: Leg) -> list[str]:
     hip_range, knee_range = H3_JOINT_RANGES_RAD[0], H3_JOINT_RANGES_RAD[1]
     lines += _pin(f"hip_{s}", "pelvis", f"femur_{s}", g.hip_pivot_m, "0 0 1", hip_range)
     lines += _pin(f"knee_{s}", f"femur_{s}", f"tibia_{s}", g.knee_pivot_m, "0 0 -1", knee_range)
-    lines.append(_weld(f"ankle_weld_{s}", f"tibia_{s}", f"foot_{s}"))
+    # The foot's frame is the tibia's at ankle angle 0, so the ankle's pivot in it is the
+    # ankle centre in the tibia. Its motor is the treadmill station's (hapc_drake.body).
+    lines += _pin(f"ankle_{s}", f"tibia_{s}", f"foot_{s}", g.ankle_in_tibia_m, "0 0 1",
+                  ANKLE_RANGE_RAD, effort=0.0)
     lines += [_weld(f"{link.name}_weld_{s}", f"{link.segment}_{s}", f"{link.name}_{s}")
               for link in H3_LINKS]
     return lines
@@ -160,7 +165,9 @@ def header(model: OsimModel) -> list[str]:
         f"{src.sha256[:16]}...); do not edit. Segment masses, centres of mass, inertias",
         "(about the COM) and joint centres are the model's, read with OpenSim; the model",
         "family is OpenSim's gait10dof18musc (Ajay Seth et al., CC BY 3.0). The foot (talus,",
-        "calcn, toes) is lumped and welded to the tibia at ankle angle 0; the knee is a pin at",
+        "calcn, toes) is lumped, on an ankle pin at the model's ankle centre (dorsiflexion +,",
+        "the H3's range, no motor here: the loader welds it for the suspended leg and drives",
+        "it on the treadmill); the foot's frame is the tibia's at ankle 0. The knee is a pin at",
         "the tibia's joint frame at knee angle 0 (the model's knee centre moves a little with",
         "the angle: segments.yaml). Hip and knee: the H3's ranges and 50 N m torque limit.",
         "Exoskeleton link masses are our assumptions for the Technaid Exo-H3 (total about",

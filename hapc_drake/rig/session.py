@@ -20,8 +20,8 @@ from pydrake.systems.framework import DiagramBuilder
 from hapc_drake.agents.gait_fsm import GAIT
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.scenario import LoadedScenario
-from hapc_drake.controller import make_controller
-from hapc_drake.ports import STATION_INPUTS
+from hapc_drake.controller import connect_station, make_controller
+from hapc_drake.ports import N_JOINTS
 from hapc_drake.results.tables import write_inputs
 from hapc_drake.rig.drivers.timing import ACT_DELAY_S
 from hapc_drake.rig.recording import (
@@ -105,10 +105,7 @@ def assemble_rig(loaded: LoadedScenario, devices: RigDevices):
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_rig_station(loaded, devices))
     controller = builder.AddNamedSystem("controller", make_controller(loaded))
-    builder.Connect(station.GetOutputPort("joint.position"),
-                    controller.GetInputPort("joint.position"))
-    for name in STATION_INPUTS:
-        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
+    connect_station(builder, station, controller)
     return builder.Build(), station, controller
 
 
@@ -120,8 +117,9 @@ def warm_up(loaded: LoadedScenario) -> None:
     controller = make_controller(loaded)
     simulator = Simulator(controller)
     start = default_path().points[0]
-    controller.GetInputPort("joint.position").FixValue(
-        simulator.get_mutable_context(), np.concatenate([start, start]))
+    context = simulator.get_mutable_context()
+    controller.GetInputPort("joint.position").FixValue(context, np.concatenate([start, start]))
+    controller.GetInputPort("joint.velocity").FixValue(context, np.zeros(N_JOINTS))
     simulator.AdvanceTo(3.0 / loaded.scenario.controller.rate_hz)
 
 

@@ -14,6 +14,7 @@ from hapc_drake.controller.reference_path import ReferencePath
 from hapc_drake.laws.jit import jit
 from hapc_drake.packed import VectorLayout
 from hapc_drake.ports import N_JOINTS
+from hapc_drake.sim.walking import walking_table
 
 GRID = 200  # samples of one cycle in the precomputed tables
 LEG_PHASE_OFFSET = np.array([0.0, 0.0, 0.5, 0.5])  # left leg half a cycle behind the right
@@ -40,6 +41,21 @@ def deviation(behaviour: Behaviour, phase: np.ndarray) -> np.ndarray:
         columns = kind == JOINT_KIND
         out[:, columns] += np.deg2rad(d.amplitude_deg) * raised_cosine(
             leg_phase[:, columns], d.phase, d.width)
+    return out
+
+
+def deficit_scale(behaviour: Behaviour, phase: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """The fraction (GRID, 4) of the recorded torque the patient produces: each deficit
+    scales the torque of its action (extension: < 0; flexion: > 0) at its joint towards
+    its `strength` over a raised-cosine window of the leg's phase."""
+    leg_phase = np.asarray(phase)[:, None] + LEG_PHASE_OFFSET[None, :]
+    out = np.ones_like(torque)
+    for d in behaviour.deficits:
+        columns = (0 if d.joint == "hip" else 1) == JOINT_KIND
+        acting = (torque < 0.0) if d.action == "extension" else (torque > 0.0)
+        window = raised_cosine(leg_phase, d.phase, d.width)
+        loss = (1.0 - d.strength) * window * (acting & columns[None, :])
+        out *= 1.0 - loss
     return out
 
 
@@ -97,8 +113,12 @@ class IntentTable:
         return tuple(row[part] for part in INTENT_ROW.parts.values())
 
 
-def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject) -> IntentTable:
-    """Intended trajectory and its inverse dynamics on the subject's leg + exo model."""
+def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject,
+                 walking: bool = False) -> IntentTable:
+    """Intended trajectory and the feed-forward torque for it: walking, the recorded
+    person's torques on the treadmill (hapc_drake.sim.walking) scaled to the subject's mass ×
+    height, with the behaviour's deficits; suspended, its inverse dynamics on the subject's
+    leg + exo model."""
     phase = np.arange(GRID) / GRID
     leg_phase = phase[:, None] + LEG_PHASE_OFFSET[None, :]
     columns = np.arange(len(JOINT_KIND))
@@ -108,6 +128,13 @@ def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject) ->
     dev_d1 = (np.roll(dev, -1, 0) - np.roll(dev, 1, 0)) / (2 * step)
     dev_d2 = (np.roll(dev, -1, 0) - 2 * dev + np.roll(dev, 1, 0)) / step**2
     q, dq, ddq = base[0] + dev, base[1] + dev_d1, base[2] + dev_d2
+    if walking:
+        table = walking_table()
+        recorded = np.where(JOINT_KIND == 0, 1.0, 0.0) * table.at(table.hip, leg_phase) + \
+            np.where(JOINT_KIND == 1, 1.0, 0.0) * table.at(table.knee, leg_phase)
+        G = subject.mass_kg * subject.height_m * recorded * deficit_scale(behaviour, phase,
+                                                                          recorded)
+        return IntentTable(q=q, dq=dq, deviation=dev, G=G, H=np.zeros_like(G))
 
     plant, context = model_for_computations(subject)
     q_index, v_index = joint_index_maps(plant)

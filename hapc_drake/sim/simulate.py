@@ -14,7 +14,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from hapc_drake.body.plant import apply_integrator
 from hapc_drake.config.scenario import LoadedScenario
-from hapc_drake.controller import make_controller
+from hapc_drake.controller import connect_station, make_controller
 from hapc_drake.ports import JOINT_NAMES
 from hapc_drake.results.run_log import RunLog
 from hapc_drake.sim.errors import SimulationDivergedError
@@ -54,10 +54,7 @@ def assemble(loaded: LoadedScenario, meshcat: Meshcat | None = None) -> Assemble
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_sim_station(loaded))
     controller = builder.AddNamedSystem("controller", make_controller(loaded))
-    builder.Connect(station.GetOutputPort("joint.position"),
-                    controller.GetInputPort("joint.position"))
-    for name in ("exo.torque", "fes.pulse_width"):
-        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
+    connect_station(builder, station, controller)
     if meshcat is not None:
         from hapc_drake.animation.live import add_live_view  # deferred: only for --meshcat
 
