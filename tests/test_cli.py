@@ -220,7 +220,12 @@ def check_tables(out: Path, seconds: float = 0.3) -> None:
     for column in ("pw_hamstrings_r", "act_hamstrings_r", "fitness_hamstrings_r", "r_fesb",
                    "phase_right", "cycle_left"):
         assert column in header, column
-    assert header[-5:] == ["r_fesb", "phase_right", "phase_left", "cycle_right", "cycle_left"]
+    i = header.index("r_fesb")
+    assert header[i:i + 5] == ["r_fesb", "phase_right", "phase_left", "cycle_right",
+                               "cycle_left"]
+    # then the simulated subject's physics: the agents' torques, the ground, the body
+    assert header[i + 5:i + 6] == ["human_torque_right_hip_nm"]
+    assert header[-3:] == ["pelvis_height_m", "ankle_right_deg", "ankle_left_deg"]
     with (out / "ticks.csv").open() as f:
         rows = list(csv.DictReader(f))
     ticks = round(seconds * 100)  # one row per 100 Hz controller tick, t = 0 dropped

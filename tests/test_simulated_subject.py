@@ -15,7 +15,7 @@ from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.controller import make_controller
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.sim.fes_muscles import FesMuscles
-from hapc_drake.sim.human import Human
+from hapc_drake.sim.human import Feedback, Human
 from hapc_drake.sim.human_behaviour import cycle_schedule, intent_table
 from hapc_drake.sim.muscle_geometry import load_geometry, torque_tables
 from hapc_drake.station import make_station
@@ -42,7 +42,8 @@ def human_parts(loaded):
 
 def test_human_cadence_and_feedforward(loaded, human_parts):
     tables, schedule = human_parts
-    human = Human(loaded.scenario.human, tables, schedule, DT)
+    human = Human(loaded.scenario.human, tables, schedule, DT,
+                  Feedback.suspended(loaded.scenario.human))
     context = human.CreateDefaultContext()
     q, v, ff = human.intention(0.0, 0)
     human.GetInputPort("joint.state").FixValue(context, np.concatenate([q, v]))
@@ -66,7 +67,8 @@ def test_human_cadence_and_feedforward(loaded, human_parts):
 
 def test_human_strength_cap(loaded, human_parts):
     tables, schedule = human_parts
-    human = Human(loaded.scenario.human, tables, schedule, DT)
+    human = Human(loaded.scenario.human, tables, schedule, DT,
+                  Feedback.suspended(loaded.scenario.human))
     context = human.CreateDefaultContext()
     human.GetInputPort("joint.state").FixValue(
         context, np.concatenate([np.deg2rad([80, 100, -80, -100]), np.zeros(4)]))

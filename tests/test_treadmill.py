@@ -3,7 +3,6 @@ the weight the harness leaves on the legs, the bundled walking table against its
 the deficits, and the walking station's start."""
 
 import dataclasses as dc
-import math
 from pathlib import Path
 
 import numpy as np
@@ -132,21 +131,23 @@ def test_bundled_walking_table_is_its_derivation():
 
 
 def test_deficit_scale_by_hand():
-    behaviour = Behaviour(deficits=[Deficit(joint="knee", action="extension", phase=0.2,
-                                            width=0.1, strength=0.4)])
-    phase = np.array([0.2, 0.25, 0.5])
-    torque = np.array([[-10.0, -10.0, -10.0, -10.0],
-                       [-10.0, -10.0, 10.0, 10.0],
-                       [-10.0, -10.0, -10.0, -10.0]])
-    scale = deficit_scale(behaviour, phase, torque)
-    # right knee (column 1): at the centre 0.4; half-way to the edge, the raised cosine is
-    # 0.5, so 1 − 0.6·0.5 = 0.7; outside the window 1. Hips are untouched.
-    assert scale[:, 1] == pytest.approx([0.4, 0.7, 1.0])
-    assert scale[:, 0] == pytest.approx([1.0, 1.0, 1.0])
-    # left knee (column 3) is half a cycle behind: phase 0.5 is its 0.0, outside the window
-    # (at 0.25 its flexion torque, + 10, is not an extension: untouched)
-    assert scale[:, 3] == pytest.approx([1.0, 1.0, 1.0])
-    assert math.isclose(scale[2, 3], 1.0)
+    behaviour = Behaviour(deficits=[
+        Deficit(joint="knee", action="extension", phase=0.2, width=0.1, strength=0.4),
+        Deficit(joint="knee", action="extension", phase=0.2, width=0.1, strength=0.5),
+        Deficit(joint="hip", action="flexion", phase=0.7, width=0.1, strength=0.0)])
+    phase = np.array([0.2, 0.25, 0.5, 0.7, 0.2])
+    extension = deficit_scale(behaviour, phase, "extension")
+    flexion = deficit_scale(behaviour, phase, "flexion")
+    # right knee (column 1): the two deficits multiply, 0.4·0.5 at the centre; half-way to
+    # the window's edge each raised cosine is 0.5: (1 − 0.6·0.5)(1 − 0.5·0.5) = 0.525; outside
+    # the window 1. The left knee (column 3) is half a cycle behind: at 0.7 it is at its 0.2.
+    assert extension[:, 1] == pytest.approx([0.2, 0.525, 1.0, 1.0, 0.2])
+    assert extension[:, 3] == pytest.approx([1.0, 1.0, 1.0, 0.2, 1.0])
+    assert extension[:, 0] == pytest.approx(np.ones(5))  # no hip extension deficit
+    # hip flexion gone at the right leg's 0.7 and at the left's (the right's 0.2)
+    assert flexion[:, 0] == pytest.approx([1.0, 1.0, 1.0, 0.0, 1.0])
+    assert flexion[:, 2] == pytest.approx([0.0, 0.5, 1.0, 1.0, 0.0])
+    assert flexion[:, 1] == pytest.approx(np.ones(5))  # knee flexion untouched
 
 
 def _walking(tmp_path, **plant):

@@ -17,7 +17,7 @@ from hapc_drake.animation.scene import (
     segment_pose,
     stimulation_rgb,
 )
-from hapc_drake.body.plant import model_for_computations
+from hapc_drake.body.plant import PELVIS_HEIGHT_M, model_for_computations
 from hapc_drake.config.scenario import LoadedScenario
 
 ROOT = "/hapc"  # our objects' branch of the Meshcat scene tree
@@ -87,8 +87,10 @@ class Overlay:
         # The carriers welded to the world (the pelvis) are placed once, the others each frame.
         for name, pose in self._poses(np.zeros(self.plant.num_positions()), carriers).items():
             meshcat.SetTransform(f"{ROOT}/{name}", pose)
-        self.moving = sorted(b for b in carriers
-                             if not self.plant.IsAnchored(self.plant.GetBodyByName(b)))
+        # on the treadmill the pelvis rides up and down: every carrier moves
+        self.walking = not loaded.scenario.treadmill.suspended
+        self.moving = sorted(b for b in carriers if self.walking
+                             or not self.plant.IsAnchored(self.plant.GetBodyByName(b)))
         ends = {body for span in self.spans for body, _ in (span.start, span.end)}
         self.needed = sorted({*self.moving, *ends, *TIBIAS.values()})  # the bodies `draw` reads
         meshcat.SetCameraPose(np.array(CAMERA_M), np.array(TARGET_M))
@@ -97,18 +99,23 @@ class Overlay:
         """The muscles' colours (… × k × 3) for pulse widths (µs, … × k)."""
         return stimulation_rgb(pulse_width, self.u_thr, self.u_sat)
 
-    def _poses(self, q: np.ndarray, bodies) -> dict[str, RigidTransform]:
-        """The world pose of each of `bodies` at joint angles q (rad, joint order)."""
+    def _poses(self, q: np.ndarray, bodies, pelvis_height_m: float = PELVIS_HEIGHT_M
+               ) -> dict[str, RigidTransform]:
+        """The world pose of each of `bodies` at joint angles q (rad, joint order), the pelvis
+        at `pelvis_height_m` (the suspended leg's frame height unless given)."""
         self.plant.SetPositions(self.context, q)
-        return {b: self.plant.EvalBodyPoseInWorld(self.context, self.plant.GetBodyByName(b))
+        lift = RigidTransform([0.0, 0.0, pelvis_height_m - PELVIS_HEIGHT_M])
+        return {b: lift @ self.plant.EvalBodyPoseInWorld(self.context,
+                                                         self.plant.GetBodyByName(b))
                 for b in bodies}
 
     def draw(self, q: np.ndarray, q_ref: np.ndarray, colours: dict[int, np.ndarray],
-             time: float | None = None) -> None:
+             time: float | None = None, pelvis_height_m: float = PELVIS_HEIGHT_M) -> None:
         """Draw the walker's muscles at joint angles q and the reference posture q_ref (rad,
-        joint order), and colour the channels in `colours` (channel index → RGB; the others
-        keep theirs). With `time` (s), into the Meshcat's recording at that time instead."""
-        X = self._poses(q, self.needed)
+        joint order), the pelvis at `pelvis_height_m` (on the treadmill), and colour the
+        channels in `colours` (channel index → RGB; the others keep theirs). With `time` (s),
+        into the Meshcat's recording at that time instead."""
+        X = self._poses(q, self.needed, pelvis_height_m)
         for body in self.moving:
             self.meshcat.SetTransform(f"{ROOT}/{body}", X[body], time)
         for span in self.spans:
@@ -123,7 +130,7 @@ class Overlay:
                 else:  # recorded: a three.js colour track on the material
                     self.meshcat.SetProperty(f"{path}/<object>", "material.color", list(rgb),
                                              time)
-        X = self._poses(q_ref, TIBIAS.values())
+        X = self._poses(q_ref, TIBIAS.values(), pelvis_height_m)
         for leg, tibia in TIBIAS.items():
             for joint, point in (("knee", np.zeros(3)), ("ankle", self.ankle)):
                 self.meshcat.SetProperty(f"{ROOT}/reference/{leg}_{joint}", "position",

@@ -15,9 +15,11 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hapc_drake.animation import ANIMATION_FILE
 from hapc_drake.animation.overlay import Overlay, quiet_meshcat
-from hapc_drake.body.plant import add_leg_plant
+from hapc_drake.body.plant import add_leg_plant, joint_index_maps
+from hapc_drake.body.treadmill import treadmill_parts
 from hapc_drake.config.scenario import LoadedScenario, PlantConfig
 from hapc_drake.results.ticks import Ticks
+from hapc_drake.sim.ground_reactions import BODY_STATE
 
 FRAME_RATE_HZ = 25.0  # the recording's frames; the viewer interpolates between them
 MAX_FRAMES = 7500  # 5 minutes at 25 Hz (~30 MB); a longer run gets fewer frames per second
@@ -40,12 +42,31 @@ def keyframes(values: np.ndarray) -> np.ndarray:
     return keep
 
 
+DRAWN_STEP_S = 0.01  # the drawn plant is never stepped; a discrete one takes the treadmill
+
+
+def drawn_positions(plant, ticks: Ticks, i: int, walking: bool) -> np.ndarray:
+    """The plant's positions at tick i: the joints, and on the treadmill the pelvis height and
+    the ankles (the belt, whose pattern is not drawn, at 0)."""
+    if not walking:
+        return ticks.q[i]
+    q = np.zeros(plant.num_positions())
+    q_index, _ = joint_index_maps(plant)
+    q[q_index] = ticks.q[i]
+    parts = treadmill_parts(plant, plant.GetBodyByName("pelvis").model_instance())
+    q[parts.rail_q] = ticks.body[i, BODY_STATE.index("pelvis_height")]
+    q[parts.ankle_q] = ticks.body[i, BODY_STATE.ankle]
+    return q
+
+
 def record_html(meshcat: Meshcat, ticks: Ticks, loaded: LoadedScenario) -> str:
     """The run as a recording on `meshcat`, returned as its self-contained HTML."""
     step = frame_step(loaded.scenario.controller.rate_hz, len(ticks.time))
     period = step / loaded.scenario.controller.rate_hz
     builder = DiagramBuilder()
-    plant = add_leg_plant(builder, loaded.subject, PlantConfig())
+    walking = not loaded.scenario.treadmill.suspended and ticks.body is not None
+    plant = add_leg_plant(builder, loaded.subject, PlantConfig(time_step_s=DRAWN_STEP_S),
+                          loaded.scenario.treadmill if walking else None)
     visualizer = MeshcatVisualizer.AddToBuilder(
         builder, builder.GetSubsystemByName("scene_graph"), meshcat,
         MeshcatVisualizerParams(publish_period=period, prefix="walker"))
@@ -61,10 +82,11 @@ def record_html(meshcat: Meshcat, ticks: Ticks, loaded: LoadedScenario) -> str:
     for n, i in enumerate(frames):
         at = (n + 0.5) * period  # the middle of frame n (Meshcat takes the floor of t·rate)
         context.SetTime(at)
-        plant.SetPositions(plant_context, ticks.q[i])
+        plant.SetPositions(plant_context, drawn_positions(plant, ticks, i, walking))
         visualizer.ForcedPublish(visualizer_context)
         overlay.draw(ticks.q[i], ticks.q_ref[i],
-                     {m: colours[n, m] for m in np.flatnonzero(keep[n])}, at)
+                     {m: colours[n, m] for m in np.flatnonzero(keep[n])}, at,
+                     *((ticks.body[i, BODY_STATE.index("pelvis_height")],) if walking else ()))
     visualizer.StopRecording()
     visualizer.PublishRecording()
     return meshcat.StaticHtml()

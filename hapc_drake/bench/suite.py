@@ -274,6 +274,9 @@ def run_bench(quick: bool, osim: Path, say: Callable[[str], None] = print) -> di
     say("case pilot_experiment_10min ...")
     pilot = load_scenario("pilot_experiment")
     cases.append(case_scenario("pilot_experiment_10min", pilot, 1, 60.0 if quick else None))
+    say("case treadmill_walking ...")  # the walking patient: no converged reference yet
+    cases.append(case_scenario("treadmill_walking", load_scenario("treadmill_walking"),
+                               1 if quick else 3, duration, reference=False))
     say("case controller_tick ...")
     cases.append(case_controller_tick(hle, 10.0 if quick else 60.0))
     say("case comparison_parallel ...")

@@ -73,11 +73,14 @@ def welded_ankles(sdf: str) -> str:
 
 def add_leg_plant(builder: DiagramBuilder, subject: Subject, config: PlantConfig,
                   treadmill: TreadmillConfig | None = None,
-                  servo: tuple[float, float, float] | None = None) -> MultibodyPlant:
+                  servo: tuple[float, float, float] | None = None,
+                  damping: tuple[float, float] = (0.0, 0.0)) -> MultibodyPlant:
     """Add the scaled leg + exo plant (z up) to `builder`: on the treadmill of `treadmill`
     (hapc_drake.body.treadmill), or suspended (pelvis welded to the world, ankles welded)
     when it is None or says `suspended`. `servo` (kp N·m/rad, kd N·m·s/rad, limit N·m) makes
-    the hip and knee motors stiff position servos (the walking torques' derivation)."""
+    the hip and knee motors stiff position servos (the walking torques' derivation).
+    `damping` (N·m·s/rad, [hip, knee]) is the walking patient's intrinsic joint viscosity,
+    which the discrete solver integrates implicitly."""
     walking = treadmill is not None and not treadmill.suspended
     plant_config = MultibodyPlantConfig(
         time_step=config.time_step_s, discrete_contact_approximation=config.discrete_solver,
@@ -95,6 +98,8 @@ def add_leg_plant(builder: DiagramBuilder, subject: Subject, config: PlantConfig
     if walking:
         add_treadmill(plant, model, treadmill, RigidTransform(upright, [0.0, 0.0, 0.0]),
                       subject.mass_kg)
+        for name, kind in zip(JOINT_NAMES, (0, 1, 0, 1), strict=True):
+            plant.GetJointByName(SDF_JOINT[name], model).set_default_damping(damping[kind])
         for name in JOINT_NAMES if servo else ():
             motor = plant.GetJointActuatorByName(SDF_JOINT[name], model)
             motor.set_controller_gains(PdControllerGains(p=servo[0], d=servo[1]))

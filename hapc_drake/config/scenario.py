@@ -99,6 +99,8 @@ class HumanConfig:
 INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5")  # Drake's integration schemes
 ERROR_CONTROLLED = ("runge_kutta3", "runge_kutta5")  # the others step at max_step_s
 MIN_DISCRETE_STEP_S = 1e-4
+DISCRETE_SOLVERS = ("sap", "lagged", "similar", "tamsi")  # Drake's discrete approximations
+SAP_FAMILY = ("sap", "lagged", "similar")  # SAP's solver: implicit PD motors
 
 
 @dc.dataclass
@@ -298,10 +300,10 @@ def validate_scenario(s: Scenario, subject: Subject, file: Path) -> None:
     p.require(s.treadmill.suspended or s.plant.time_step_s > 0.0, "time_step_s",
               "> 0 on the treadmill (foot contact needs the discrete plant; 0, the continuous "
               "plant, is for treadmill.suspended: true)", s.plant.time_step_s)
-    p.require(s.treadmill.suspended or s.plant.discrete_solver == "sap", "discrete_solver",
-              "sap on the treadmill (its ankle and belt motors are SAP's implicit PD)",
-              s.plant.discrete_solver)
-    p.one_of(s.plant, "discrete_solver", ("sap", "tamsi"))
+    p.one_of(s.plant, "discrete_solver", DISCRETE_SOLVERS)
+    p.require(s.treadmill.suspended or s.plant.discrete_solver in SAP_FAMILY, "discrete_solver",
+              f"one of {list(SAP_FAMILY)} on the treadmill (its ankle and belt motors are "
+              "SAP's implicit PD)", s.plant.discrete_solver)
     p.one_of(s.plant, "integrator", INTEGRATORS)
     tick_ms = 1e3 / s.controller.rate_hz
     p.require(s.plant.max_step_s <= 1e-3 * tick_ms + 1e-12, "max_step_s",

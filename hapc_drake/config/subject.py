@@ -42,6 +42,20 @@ class MuscleParams:
 
 
 @dc.dataclass
+class Reflex:
+    """The walking patient's own feedback and strength, per kg of body mass, per joint [hip,
+    knee]: a PD (kp, kd) on the joint state `delay_s` old (the reflex loop's latency), the
+    muscles' intrinsic viscosity (`damping`, instantaneous: in the plant) and the torque cap
+    (README: the walking patient)."""
+
+    delay_s: float = ranged(0.03, 0.01, 0.2, "s")
+    kp_nm_per_rad_kg: list[float] = ranged([4.0, 4.0], 0.0, 50.0, "N·m/(rad·kg)")
+    kd_nm_s_per_rad_kg: list[float] = ranged([0.05, 0.05], 0.0, 5.0, "N·m·s/(rad·kg)")
+    damping_nm_s_per_rad_kg: list[float] = ranged([0.03, 0.03], 0.0, 5.0, "N·m·s/(rad·kg)")
+    strength_nm_per_kg: list[float] = ranged([3.5, 3.0], 0.1, 10.0, "N·m/kg")
+
+
+@dc.dataclass
 class Subject:
     """A subject: anthropometrics and the FES muscles by channel name (e.g. quadriceps_r).
 
@@ -56,6 +70,7 @@ class Subject:
     mass_kg: float = ranged(80.0, 20.0, 250.0, "kg")
     height_m: float = ranged(1.80, 1.0, 2.3, "m")
     model: str = ""
+    reflex: Reflex = dc.field(default_factory=lambda: Reflex())
     muscles: dict[str, MuscleParams] = dc.field(default_factory=dict)
 
 
@@ -83,7 +98,11 @@ def validate_muscle(m: MuscleParams, check: Checker) -> None:
 def validate_subject(subject: Subject, file: Path | str) -> Subject:
     """Range checks of the whole subject; returns it unchanged when valid."""
     check = Checker(file)
-    check_ranges(subject, check)  # the anthropometrics; each muscle below
+    check_ranges(subject, check)  # the anthropometrics and the reflex; each muscle below
+    for name in ("kp_nm_per_rad_kg", "kd_nm_s_per_rad_kg", "damping_nm_s_per_rad_kg",
+                 "strength_nm_per_kg"):
+        check.at("reflex").require(len(getattr(subject.reflex, name)) == 2, name,
+                                   "two values: [hip, knee]", getattr(subject.reflex, name))
     for channel, muscle in subject.muscles.items():
         check.require(
             "_" in channel and channel.rsplit("_", 1)[1] in SIDES,

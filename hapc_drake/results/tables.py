@@ -14,12 +14,12 @@ from hapc_drake.agents.gait_fsm import GAIT
 from hapc_drake.agents.path_tracker import TRACKING
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.config.subject import channel_group, channel_side
-from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, PHASES, joint_phase_entry
+from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, N_JOINTS, PHASES, joint_phase_entry
 from hapc_drake.results.opensim_files import write_opensim_files
 from hapc_drake.results.run_log import RunLog
 from hapc_drake.results.ticks import Ticks
 from hapc_drake.sim.fes_muscles import true_state_layout
-from hapc_drake.sim.human import HUMAN_STATE
+from hapc_drake.sim.human import HUMAN_STATE, Feedback
 
 JOINT_KINDS = ("hip", "knee")
 
@@ -55,6 +55,8 @@ def ticks_from_signals(time: np.ndarray, s: dict[str, np.ndarray], k: int) -> Ti
         complete=gait[:, GAIT.complete].reshape(-1, len(PHASES), len(LEGS)),
         behaviour=(np.zeros(n, dtype=int) if human is None
                    else human[:, HUMAN_STATE.behaviour][:, 0].astype(int)),
+        human_torque=s.get("sim.human_torque"), fes_torque=s.get("sim.fes_torque"),
+        grf=s.get("sim.ground_reactions"), body=s.get("sim.body_state"),
     )
 
 
@@ -85,7 +87,30 @@ def tick_table(t: Ticks, channels: list[str]) -> tuple[list[str], list[np.ndarra
     columns += [np.rad2deg(t.r_fesb), phases[t.phase[:, 0].astype(int)],
                 phases[t.phase[:, 1].astype(int)], t.cycle[:, 0].astype(int),
                 t.cycle[:, 1].astype(int)]
+    for names, values, scale in physics_columns(t):
+        header += names
+        columns += [scale[i] * values[:, i] for i in range(len(names))]
     return header, columns
+
+
+GRF_COLUMNS = ["grf_vertical_right_n", "grf_vertical_left_n", "grf_fore_aft_right_n",
+               "grf_fore_aft_left_n", "cop_fore_aft_right_m", "cop_fore_aft_left_m"]
+BODY_COLUMNS = ["pelvis_height_m", "ankle_right_deg", "ankle_left_deg"]
+
+
+def physics_columns(t: Ticks) -> list[tuple[list[str], np.ndarray, np.ndarray]]:
+    """The simulated subject's per-tick physics that `t` holds: (column names, values, each
+    column's scale to the file's units) for the agents' torques, the ground reactions and the
+    body."""
+    out = []
+    for prefix, values in (("human_torque", t.human_torque), ("fes_torque", t.fes_torque)):
+        if values is not None:
+            out.append(([f"{prefix}_{j}_nm" for j in JOINT_NAMES], values, np.ones(N_JOINTS)))
+    if t.grf is not None:
+        out.append((GRF_COLUMNS, t.grf, np.ones(len(GRF_COLUMNS))))
+    if t.body is not None:
+        out.append((BODY_COLUMNS, t.body, np.array([1.0, np.rad2deg(1.0), np.rad2deg(1.0)])))
+    return out
 
 
 def cycle_header(channels: list[str]) -> tuple[list[str], dict[str, list], list[str]]:
@@ -196,7 +221,30 @@ def summary(t: Ticks, loaded: LoadedScenario, wall_s: dict) -> dict:
                        for i, b in enumerate(behaviours)},
         "wall_time_s": {k: round(v, 3) for k, v in wall_s.items()},
     }
+    treadmill = loaded.scenario.treadmill
+    result["support"] = "suspended" if treadmill.suspended else "treadmill"
+    result["body_weight_support"] = None if treadmill.suspended else treadmill.body_weight_support
+    if t.human_torque is not None:
+        at_limit = np.abs(t.human_torque) >= human_strength(loaded) - STRENGTH_TOLERANCE_NM
+        for name, mask in (("whole_run", np.ones(len(t.time), dtype=bool)),
+                           *((b.name, t.behaviour == i) for i, b in enumerate(behaviours))):
+            part = result[name] if name == "whole_run" else result["behaviours"][name]
+            if part is not None:
+                part["human_at_strength_limit_fraction"] = _values(
+                    JOINT_NAMES, at_limit[mask].mean(axis=0), 4)
+        result["units"]["human_at_strength_limit_fraction"] = "fraction of ticks at the cap"
     return result
+
+
+STRENGTH_TOLERANCE_NM = 1e-6  # the human's torque is clipped exactly to its cap
+
+
+def human_strength(loaded: LoadedScenario) -> np.ndarray:
+    """The simulated human's torque cap per joint (N·m), as the station builds it."""
+    s = loaded.scenario
+    feedback = (Feedback.suspended(s.human) if s.treadmill.suspended
+                else Feedback.walking(loaded.subject, 1.0 / s.controller.rate_hz))
+    return np.tile(feedback.strength, 2)
 
 
 def _cell(value) -> str:

@@ -1,7 +1,7 @@
 """The per-tick table every result is made from (simulation logs or a rig session's
 ticks.csv), in SI units."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,3 +31,9 @@ class Ticks:
     complete: np.ndarray  # (ticks × 2 phases × 2 legs) 1 if that phase of the last cycle was
     # complete (taught the ILC)
     behaviour: np.ndarray  # human behaviour index per tick
+    # The simulated subject's physics (None where unknown: a rig session):
+    human_torque: np.ndarray | None = field(default=None)  # N·m per joint, flexion +
+    fes_torque: np.ndarray | None = field(default=None)  # N·m per joint, flexion +
+    grf: np.ndarray | None = field(default=None)  # on the feet: vertical r, l; fore-aft r, l
+    # (N); the centres of pressure' fore-aft place r, l (m)
+    body: np.ndarray | None = field(default=None)  # pelvis height (m), ankles r, l (rad)

@@ -13,6 +13,7 @@ import numpy as np
 
 from hapc_drake.config.subject import channel_group, channel_side
 from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, PHASES, joint_phase_entry
+from hapc_drake.results.tables import BODY_COLUMNS, GRF_COLUMNS
 from hapc_drake.results.ticks import Ticks
 
 TICKS, CYCLES, SUMMARY = "ticks.csv", "cycles.csv", "summary.json"
@@ -221,5 +222,22 @@ def ticks_from_csv(folder: Path, channels: list[str]) -> TicksRead:
         stiffness=values["stiffness"], rms_exo=values["rms_exo"], rms_fes=values["rms_fes"],
         r_fesb=values["r_fesb"][:, 0], phase=np.column_stack(phases), cycle=values["cycle"],
         complete=values["complete"].reshape(rows, len(PHASES), len(LEGS)),
-        behaviour=behaviour_from_summary(folder, rows))
+        behaviour=behaviour_from_summary(folder, rows),
+        **optional_physics(table, columns))
     return TicksRead(folder, ticks, missing)
+
+
+def optional_physics(table: "_Columns", columns: dict[str, list[str]]) -> dict:
+    """The simulated subject's physics columns a ticks.csv holds (written by a simulation, in
+    SI units), by Ticks field; a group with any column absent stays None (unknown)."""
+    groups = {"human_torque": ([f"human_torque_{j}_nm" for j in JOINT_NAMES], np.ones(4)),
+              "fes_torque": ([f"fes_torque_{j}_nm" for j in JOINT_NAMES], np.ones(4)),
+              "grf": (GRF_COLUMNS, np.ones(len(GRF_COLUMNS))),
+              "body": (BODY_COLUMNS, np.array([1.0, RAD, RAD]))}
+    out = {}
+    for name, (names, scale) in groups.items():
+        if all(n in columns for n in names):
+            values, lacking = table.stack(names)
+            if not lacking:
+                out[name] = values * scale
+    return out

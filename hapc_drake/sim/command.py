@@ -14,6 +14,7 @@ from hapc_drake.cli.common import (
 )
 from hapc_drake.cli.numbers import number
 from hapc_drake.config.limits import MAX_SIMULATED_S
+from hapc_drake.results.opensim_files import EXTERNAL_LOADS
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -73,8 +74,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"{o['rms_exo_torque_nm']:.2f} N·m, RMS stimulation {o['rms_stimulation_us']:.1f} "
               f"µs, mean fatigue {o['mean_fatigue']:.4f}")
     print(f"results: {out.resolve()}")
+    opensim = ["motion.mot", "controls.sto"] + (
+        [EXTERNAL_LOADS] if (out / EXTERNAL_LOADS).exists() else [])
     for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
-              "motion.mot", "controls.sto", *[p.name for p in written]]:
+              *opensim, *[p.name for p in written]]:
         print(f"  {f}")
     return 0
 

@@ -21,9 +21,10 @@ LEG_PHASE_OFFSET = np.array([0.0, 0.0, 0.5, 0.5])  # left leg half a cycle behin
 JOINT_KIND = np.array([0, 1, 0, 1])  # 0 hip, 1 knee per JOINT_NAMES entry
 # A row of an intent table's `packed` array (one phase sample, 4 joints each part).
 INTENT_ROW = VectorLayout("intent table row", q=N_JOINTS, dq=N_JOINTS, deviation=N_JOINTS,
-                          G=N_JOINTS, H=N_JOINTS)
+                          G=N_JOINTS, H=N_JOINTS, extension=N_JOINTS, flexion=N_JOINTS)
 # The parts' first columns, as plain ints the compiled `voluntary_torque` freezes.
-Q0, DQ0, DEV0, G0, H0 = (INTENT_ROW.parts[p].start for p in ("q", "dq", "deviation", "G", "H"))
+Q0, DQ0, DEV0, G0, H0, EXT0, FLEX0 = (INTENT_ROW.parts[p].start for p in (
+    "q", "dq", "deviation", "G", "H", "extension", "flexion"))
 
 
 def raised_cosine(phase: np.ndarray, centre: float, width: float) -> np.ndarray:
@@ -44,18 +45,18 @@ def deviation(behaviour: Behaviour, phase: np.ndarray) -> np.ndarray:
     return out
 
 
-def deficit_scale(behaviour: Behaviour, phase: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    """The fraction (GRID, 4) of the recorded torque the patient produces: each deficit
-    scales the torque of its action (extension: < 0; flexion: > 0) at its joint towards
-    its `strength` over a raised-cosine window of the leg's phase."""
+def deficit_scale(behaviour: Behaviour, phase: np.ndarray, action: str) -> np.ndarray:
+    """The fraction (len(phase), 4) of their torque of `action` (extension: < 0, flexion: > 0)
+    the patient can produce at each joint: each deficit of that action lowers it towards its
+    `strength` over a raised-cosine window of the leg's phase (several multiply)."""
     leg_phase = np.asarray(phase)[:, None] + LEG_PHASE_OFFSET[None, :]
-    out = np.ones_like(torque)
+    out = np.ones_like(leg_phase)
     for d in behaviour.deficits:
+        if d.action != action:
+            continue
         columns = (0 if d.joint == "hip" else 1) == JOINT_KIND
-        acting = (torque < 0.0) if d.action == "extension" else (torque > 0.0)
         window = raised_cosine(leg_phase, d.phase, d.width)
-        loss = (1.0 - d.strength) * window * (acting & columns[None, :])
-        out *= 1.0 - loss
+        out *= 1.0 - (1.0 - d.strength) * window * columns[None, :]
     return out
 
 
@@ -66,7 +67,8 @@ def voluntary_torque(packed: np.ndarray, phase: float, amplitude: float, omega: 
                      out: np.ndarray) -> None:
     """out (4,) ← the human's torque at phase φ of a cycle with cadence ω (cycles/s):
     feed-forward G + ω²H of the intended trajectory, plus a compliant PD towards it (the
-    deviation scaled by this cycle's `amplitude`), capped at ±strength (N·m).
+    deviation scaled by this cycle's `amplitude`), weakened by the behaviour's deficits of
+    the torque's action (extension < 0, flexion > 0), capped at ±strength (N·m).
 
     `packed` rows are phase samples on a uniform grid (last row = first, closing the cycle),
     each laid out as INTENT_ROW."""
@@ -83,6 +85,8 @@ def voluntary_torque(packed: np.ndarray, phase: float, amplitude: float, omega: 
         q_int += (amplitude - 1.0) * dev
         tau = feedforward_scale * ff + stiffness_scale * (
             kp[j] * (q_int - q[j]) + kd[j] * (v_int - v[j]))
+        weak = EXT0 if tau < 0.0 else FLEX0
+        tau *= row0[weak + j] + f * (row1[weak + j] - row0[weak + j])
         out[j] = min(max(tau, -strength[j]), strength[j])
 
 
@@ -90,13 +94,16 @@ def voluntary_torque(packed: np.ndarray, phase: float, amplitude: float, omega: 
 class IntentTable:
     """One behaviour's cycle on a uniform phase grid (GRID rows, 4 joints): intended q (rad),
     dq/dφ (rad per cycle), deviation (rad), gravity torque G and inertial torque per unit
-    squared cadence H (N·m), so that τ_ff(φ, ω) = G(φ) + ω²·H(φ) with ω in cycles/s."""
+    squared cadence H (N·m), so that τ_ff(φ, ω) = G(φ) + ω²·H(φ) with ω in cycles/s, and the
+    fractions of their extension and flexion torque the patient can produce (deficits)."""
 
     q: np.ndarray
     dq: np.ndarray
     deviation: np.ndarray
     G: np.ndarray
     H: np.ndarray
+    extension: np.ndarray
+    flexion: np.ndarray
 
     @functools.cached_property
     def packed(self) -> np.ndarray:
@@ -106,7 +113,8 @@ class IntentTable:
         return np.ascontiguousarray(np.vstack([packed, packed[:1]]))
 
     def sample(self, phase: float) -> tuple[np.ndarray, ...]:
-        """Linear interpolation of (q, dq, deviation, G, H) at a phase in [0, 1)."""
+        """Linear interpolation of (q, dq, deviation, G, H, extension, flexion) at a phase in
+        [0, 1)."""
         x = (phase % 1.0) * GRID
         i = int(x)
         row = self.packed[i] + (x - i) * (self.packed[i + 1] - self.packed[i])
@@ -128,13 +136,13 @@ def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject,
     dev_d1 = (np.roll(dev, -1, 0) - np.roll(dev, 1, 0)) / (2 * step)
     dev_d2 = (np.roll(dev, -1, 0) - 2 * dev + np.roll(dev, 1, 0)) / step**2
     q, dq, ddq = base[0] + dev, base[1] + dev_d1, base[2] + dev_d2
+    weak = {a: deficit_scale(behaviour, phase, a) for a in ("extension", "flexion")}
     if walking:
         table = walking_table()
-        recorded = np.where(JOINT_KIND == 0, 1.0, 0.0) * table.at(table.hip, leg_phase) + \
-            np.where(JOINT_KIND == 1, 1.0, 0.0) * table.at(table.knee, leg_phase)
-        G = subject.mass_kg * subject.height_m * recorded * deficit_scale(behaviour, phase,
-                                                                          recorded)
-        return IntentTable(q=q, dq=dq, deviation=dev, G=G, H=np.zeros_like(G))
+        recorded = np.where(JOINT_KIND == 0, table.at(table.hip, leg_phase),
+                            table.at(table.knee, leg_phase))
+        G = subject.mass_kg * subject.height_m * recorded
+        return IntentTable(q=q, dq=dq, deviation=dev, G=G, H=np.zeros_like(G), **weak)
 
     plant, context = model_for_computations(subject)
     q_index, v_index = joint_index_maps(plant)
@@ -156,7 +164,7 @@ def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject,
         vp[v_index], ap[v_index] = dq[row], ddq[row]
         plant.SetVelocities(context, vp)
         H[row] = inverse_dynamics() - G[row]
-    return IntentTable(q=q, dq=dq, deviation=dev, G=G, H=H)
+    return IntentTable(q=q, dq=dq, deviation=dev, G=G, H=H, **weak)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ from hapc_drake.sim.station import make_sim_station, start_on_intention
 
 LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
                      "r_fesb", "exo.torque", "fes.pulse_width")
-LOGGED_STATION = ("sim.human_state", "sim.true_muscle_state")
+LOGGED_STATION = ("sim.human_state", "sim.true_muscle_state", "sim.human_torque",
+                  "sim.fes_torque", "sim.ground_reactions", "sim.body_state")
 DIVERGED_RAD = math.pi  # no hip or knee of a walking leg gets half a turn from upright
 
 

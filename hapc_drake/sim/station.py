@@ -16,6 +16,7 @@ from pydrake.systems.primitives import (
 
 from hapc_drake.body.joint_stops import make_joint_stops
 from hapc_drake.body.plant import (
+    PELVIS_HEIGHT_M,
     SDF_JOINT,
     add_leg_plant,
     joint_index_maps,
@@ -37,8 +38,8 @@ from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.ports import JOINT_NAMES, N_JOINTS, StationFault
 from hapc_drake.sim.fes_muscles import FesMuscles
-from hapc_drake.sim.ground_reactions import GroundReactions
-from hapc_drake.sim.human import Human
+from hapc_drake.sim.ground_reactions import BODY_STATE, GROUND_REACTIONS, GroundReactions
+from hapc_drake.sim.human import Feedback, Human
 from hapc_drake.sim.human_behaviour import cycle_schedule, intent_table
 from hapc_drake.sim.muscle_geometry import subject_geometry, torque_tables
 from hapc_drake.sim.walking_schedule import ankle_trajectory, belt_speed
@@ -52,7 +53,8 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
     s, subject = loaded.scenario, loaded.subject
     period = 1.0 / s.controller.rate_hz
     builder = DiagramBuilder()
-    plant = add_leg_plant(builder, subject, s.plant, s.treadmill)
+    plant = add_leg_plant(builder, subject, s.plant, s.treadmill, damping=tuple(
+        subject.mass_kg * np.asarray(subject.reflex.damping_nm_s_per_rad_kg)))
 
     limit = np.full(N_JOINTS, H3_TORQUE_LIMIT_NM)
     clamp = builder.AddNamedSystem("exo_clamp", Saturation(-limit, limit))
@@ -69,7 +71,9 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
     tables = [intent_table(path, b, subject, walking=not s.treadmill.suspended)
               for b in s.human.behaviours]
     schedule = cycle_schedule(s.human, s.seed)
-    human = builder.AddNamedSystem("human", Human(s.human, tables, schedule, period))
+    feedback = (Feedback.suspended(s.human) if s.treadmill.suspended
+                else Feedback.walking(subject, period))
+    human = builder.AddNamedSystem("human", Human(s.human, tables, schedule, period, feedback))
     channels = s.channels
     true_params = [loaded.true_muscle(c) for c in channels]
     bank = MuscleBank.from_params(channels, true_params)
@@ -109,14 +113,19 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
     builder.ExportOutput(muscles.GetOutputPort("torque"), "sim.fes_torque")
     builder.ExportOutput(builder.GetSubsystemByName("scene_graph").get_query_output_port(),
                          "sim.geometry_query")  # for a MeshcatVisualizer (the live view)
-    if not s.treadmill.suspended:
+    if s.treadmill.suspended:  # no ground; the pelvis held still, the ankles welded at 0
+        grf = builder.AddNamedSystem("ground_reactions", ConstantVectorSource(
+            np.zeros(GROUND_REACTIONS.size)))
+        body = builder.AddNamedSystem("body_state", ConstantVectorSource(
+            BODY_STATE.pack(pelvis_height=PELVIS_HEIGHT_M)))
+    else:
         grf = builder.AddNamedSystem("ground_reactions", GroundReactions(plant))
         builder.Connect(plant.get_contact_results_output_port(), grf.get_input_port())
-        builder.ExportOutput(grf.get_output_port(), "sim.ground_reactions")
         body = builder.AddNamedSystem("body_state", MatrixGain(_rows(
             plant.num_multibody_states(), _body_rows(plant))))
         builder.Connect(plant.get_state_output_port(), body.get_input_port())
-        builder.ExportOutput(body.get_output_port(), "sim.body_state")
+    builder.ExportOutput(grf.get_output_port(), "sim.ground_reactions")
+    builder.ExportOutput(body.get_output_port(), "sim.body_state")
     return builder.Build()
 
 
@@ -128,7 +137,8 @@ def _rows(width: int, picks: list[int]) -> np.ndarray:
 
 
 def _body_rows(plant) -> list[int]:
-    """Where BODY_STATE's entries (pelvis height m, ankles rad) are in the plant's state."""
+    """Where BODY_STATE's entries (pelvis height m, ankles rad) are in the plant's state, in
+    its order."""
     model = plant.GetBodyByName("pelvis").model_instance()
     parts = treadmill_parts(plant, model)
     return [parts.rail_q, *parts.ankle_q]

@@ -27,7 +27,6 @@ from hapc_drake.body.treadmill import (
     exo_mass_kg,
     harness_force_n,
     sole_height,
-    stance_foot_speed,
     treadmill_parts,
 )
 from hapc_drake.config.data_files import models_dir
@@ -45,6 +44,7 @@ DERIVATION_STEP_S = 1e-3
 SERVO = (3000.0, 60.0, 1000.0)  # kp N·m/rad, kd N·m·s/rad, limit N·m: hold the motion
 CYCLES, AVERAGED = 8, 4  # cycles walked, of which the last are averaged
 GRID = 100  # phase samples written
+SPEED_ITERATIONS, SPEED_TOLERANCE_N = 6, 1.0  # the secant search for the steady belt speed
 
 
 @dataclass(frozen=True)
@@ -114,10 +114,9 @@ def desired_motion(ankle: Callable[[np.ndarray], np.ndarray], period_s: float, c
     return PiecewisePolynomial.CubicShapePreserving(t, x, zero_end_point_derivatives=False)
 
 
-def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
-                   ) -> tuple[WalkingTable, str]:
-    """Walk the generic subject along the path on the treadmill with stiff servos; returns the
-    table and its CSV text (see tools/derive_walking_torques.py)."""
+def walk_with_servos(ankle, speed: float):
+    """The generic subject walked along the path by stiff servos on a belt at `speed` (m/s):
+    (sample times, the leg motors' torques, the ground reactions, motor joint names)."""
     subject = Subject(mass_kg=REFERENCE_MASS_KG, height_m=REFERENCE_HEIGHT_M)
     builder = DiagramBuilder()
     treadmill = TreadmillConfig(suspended=False)  # at full load
@@ -125,8 +124,6 @@ def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
                           treadmill, servo=SERVO)
     model = plant.GetModelInstanceByName("leg_h3")
     parts = treadmill_parts(plant, model)
-    motion = right_leg_motion(ankle)
-    speed = stance_foot_speed(plant, plant.CreateDefaultContext(), motion, DERIVATION_PERIOD_S)
     actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(model)]
     actuated = [a.joint().name() for a in actuators]
     trajectory = desired_motion(ankle, DERIVATION_PERIOD_S, CYCLES, len(actuators), actuated)
@@ -161,9 +158,34 @@ def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
     plant.GetJointByName("belt").set_translation_rate(plant_context, -speed)
     simulator.AdvanceTo(CYCLES * DERIVATION_PERIOD_S)
 
-    t = torque_log.FindLog(context).sample_times()
-    torques = torque_log.FindLog(context).data()
-    forces = grf_log.FindLog(context).data()
+    return (torque_log.FindLog(context).sample_times(), torque_log.FindLog(context).data(),
+            grf_log.FindLog(context).data(), actuated)
+
+
+def steady_mean(t: np.ndarray, values: np.ndarray) -> float:
+    """The mean of a logged signal over the averaged (last) cycles."""
+    return float(values[t >= (CYCLES - AVERAGED) * DERIVATION_PERIOD_S].mean())
+
+
+def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
+                   ) -> tuple[WalkingTable, str]:
+    """Walk the generic subject along the path on the treadmill with stiff servos, on the belt
+    speed at which the feet push neither forward nor back on average (steady walking); returns
+    the table and its CSV text (see tools/derive_walking_torques.py)."""
+    subject = Subject(mass_kg=REFERENCE_MASS_KG, height_m=REFERENCE_HEIGHT_M)
+    speeds, pushes = [], []
+    speed = 1.2
+    for _ in range(SPEED_ITERATIONS):
+        t, torques, forces, actuated = walk_with_servos(ankle, speed)
+        speeds.append(speed)
+        pushes.append(steady_mean(t, forces[2] + forces[3]))
+        if len(speeds) == 1:
+            speed *= 1.05
+        elif abs(pushes[-1]) < SPEED_TOLERANCE_N:
+            break
+        else:
+            slope = (pushes[-1] - pushes[-2]) / (speeds[-1] - speeds[-2])
+            speed = speeds[-1] - pushes[-1] / slope
     keep = t >= (CYCLES - AVERAGED) * DERIVATION_PERIOD_S
     phase = np.mod(t[keep] / DERIVATION_PERIOD_S, 1.0)
     bins = np.minimum((phase * GRID).astype(int), GRID - 1)
@@ -171,6 +193,7 @@ def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
     def averaged(values: np.ndarray) -> np.ndarray:
         return np.bincount(bins, values[keep], GRID) / np.bincount(bins, None, GRID)
 
+    speed = speeds[-1]
     per = subject.mass_kg * subject.height_m
     weight = subject.mass_kg * GRAVITY_M_S2
     table = WalkingTable(
