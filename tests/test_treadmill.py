@@ -182,3 +182,30 @@ def test_walking_station_starts_with_a_sole_on_the_belt(tmp_path):
     assert min(soles) == pytest.approx(0.0, abs=1e-9)
     belt = plant.GetJointByName("belt").get_translation_rate(plant_context)
     assert belt < -0.5  # the belt runs back at about the subject's walking speed
+
+
+def test_self_paced_belt_follows_the_push_by_hand():
+    """A steady net push of the feet of 0.1 body weight forward speeds the belt up at
+    gain × 0.1 m/s² from its start speed, until it reaches twice the start."""
+    from pydrake.systems.primitives import PassThrough
+
+    from hapc_drake.sim.ground_reactions import GROUND_REACTIONS
+    from hapc_drake.sim.station import _self_paced
+
+    mass, gain, start, dt = 70.0, 3.0, 1.2, 0.01
+    builder = DiagramBuilder()
+    belt = builder.AddSystem(ConstantVectorSource([0.0, -start]))
+    push = 0.1 * mass * GRAVITY_M_S2
+    grf = builder.AddSystem(ConstantVectorSource(GROUND_REACTIONS.pack(
+        vertical=[400.0, 300.0], fore_aft=[0.75 * push, 0.25 * push], cop=[0.1, -0.2])))
+    desired = builder.AddSystem(PassThrough(2))
+    _self_paced(builder, belt, grf, desired.get_input_port(), gain, mass, dt)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    for t, speed in ((0.0, start), (1.0, start + gain * 0.1 * 1.0),
+                     (10.0, 2.0 * start)):  # 1.2 + 0.3 t, held at 2.4 m/s
+        simulator.AdvanceTo(t)
+        value = desired.get_output_port().Eval(desired.GetMyContextFromRoot(context))
+        assert value[0] == 0.0
+        assert -value[1] == pytest.approx(speed, abs=gain * 0.1 * dt + 1e-9)

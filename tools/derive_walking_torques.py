@@ -52,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.motion.is_file():
         parser.error(f"{args.motion}: no such motion file")
+    if not args.out_dir.is_dir():
+        parser.error(f"--out-dir {args.out_dir}: no such folder")
     ankle = ankle_schedule(read_mot(args.motion))
     table, text = derive_walking(ankle, source=args.motion.name)
     out = args.out_dir / WALKING_FILE

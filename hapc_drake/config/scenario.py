@@ -131,12 +131,16 @@ class TreadmillConfig:
     `body_weight_support` of the subject's weight, and the H3's ankles follow a gait-phase
     schedule. `suspended: true` is the leg in the air: pelvis welded, no ground, ankles welded.
     `belt_speed_m_s` null: the speed at which the subject's intended stance foot moves back
-    at their mean cadence (their own walking speed on the belt).
+    at their mean cadence (their own walking speed on the belt); with `self_paced` (as the
+    pilot's M-Gait) that is the start, and the belt then follows the patient: it slows while
+    it drags the feet back and speeds up while they push it on (`self_paced_gain`).
     """
 
     suspended: bool = True
     body_weight_support: float = ranged(0.0, 0.0, 0.9, "(fraction of body weight)")
     belt_speed_m_s: float | None = ranged(None, 0.0, 3.0, "m/s")
+    self_paced: bool = True
+    self_paced_gain: float = ranged(3.0, 0.0, 20.0, "m/s² per body weight of push")
     friction: float = ranged(0.8, 0.1, 2.0, "(Coulomb coefficient, shoe on belt)")
     contact_stiffness_n_per_m: float = ranged(1e5, 1e3, 1e7, "N/m (per contact sphere)")
     contact_dissipation_s_per_m: float = ranged(2.0, 0.0, 50.0, "s/m (Hunt-Crossley)")

@@ -9,6 +9,7 @@ from pydrake.systems.primitives import (
     ConstantValueSource,
     ConstantVectorSource,
     Demultiplexer,
+    DiscreteTimeIntegrator,
     MatrixGain,
     Saturation,
     TrajectorySource,
@@ -27,6 +28,7 @@ from hapc_drake.body.treadmill import (
     ANKLE_JOINTS,
     BELT_JOINT,
     FOOT_BODIES,
+    GRAVITY_M_S2,
     RAIL_JOINT,
     exo_mass_kg,
     harness_force_n,
@@ -119,8 +121,7 @@ def make_sim_station(loaded: LoadedScenario) -> Diagram:
         body = builder.AddNamedSystem("body_state", ConstantVectorSource(
             BODY_STATE.pack(pelvis_height=PELVIS_HEIGHT_M)))
     else:
-        grf = builder.AddNamedSystem("ground_reactions", GroundReactions(plant))
-        builder.Connect(plant.get_contact_results_output_port(), grf.get_input_port())
+        grf = builder.GetSubsystemByName("ground_reactions")
         body = builder.AddNamedSystem("body_state", MatrixGain(_rows(
             plant.num_multibody_states(), _body_rows(plant))))
         builder.Connect(plant.get_state_output_port(), body.get_input_port())
@@ -160,6 +161,28 @@ def _suspended_wiring(builder, plant, clamp):
     return plant.get_state_output_port(), plant.get_applied_generalized_force_input_port()
 
 
+def _self_paced(builder, belt, grf, desired, gain: float, mass_kg: float, period_s: float):
+    """A self-paced belt: its speed, from the `belt` source's, changes at `gain` (m/s² per body
+    weight) times the feet's net fore-aft push, so it slows while the belt drags the feet
+    back and speeds up while they push it on; held between 0 and twice the start speed."""
+    start = -belt.get_output_port().Eval(belt.CreateDefaultContext())[1]
+    push = np.zeros((1, GROUND_REACTIONS.size))
+    push[0, GROUND_REACTIONS.fore_aft] = gain / (mass_kg * GRAVITY_M_S2)
+    pushed = builder.AddNamedSystem("belt_push", MatrixGain(push))
+    builder.Connect(grf.get_output_port(), pushed.get_input_port())
+    change = builder.AddNamedSystem("belt_speed_change", DiscreteTimeIntegrator(1, period_s))
+    builder.Connect(pushed.get_output_port(), change.get_input_port())
+    held = builder.AddNamedSystem("belt_speed_range", Saturation([-start], [start]))
+    builder.Connect(change.get_output_port(), held.get_input_port())
+    to_desired = builder.AddNamedSystem("belt_desired_change", MatrixGain(
+        np.array([[0.0], [-1.0]])))
+    builder.Connect(held.get_output_port(), to_desired.get_input_port())
+    total = builder.AddNamedSystem("belt_desired", Adder(2, 2))
+    builder.Connect(belt.get_output_port(), total.get_input_port(0))
+    builder.Connect(to_desired.get_output_port(), total.get_input_port(1))
+    builder.Connect(total.get_output_port(), desired)
+
+
 def _treadmill_wiring(builder, plant, clamp, loaded: LoadedScenario):
     """The walking patient: the joints picked out of the plant's state, their torques spread
     into its generalised forces beside the harness's, the exo's clamp on the hip and knee
@@ -195,9 +218,15 @@ def _treadmill_wiring(builder, plant, clamp, loaded: LoadedScenario):
         schedule, 1.0 / s.controller.rate_hz, [names.index(a) for a in ANKLE_JOINTS],
         len(motors))))
     builder.Connect(ankles.get_output_port(), plant.get_desired_state_input_port(model))
+    grf = builder.AddNamedSystem("ground_reactions", GroundReactions(plant))
+    builder.Connect(plant.get_contact_results_output_port(), grf.get_input_port())
     belt = builder.AddNamedSystem("belt_speed", ConstantVectorSource(
         [0.0, -belt_speed(loaded)]))
-    builder.Connect(belt.get_output_port(), plant.get_desired_state_input_port(parts.belt))
+    if s.treadmill.self_paced:
+        _self_paced(builder, belt, grf, plant.get_desired_state_input_port(parts.belt),
+                    s.treadmill.self_paced_gain, subject.mass_kg, 1.0 / s.controller.rate_hz)
+    else:
+        builder.Connect(belt.get_output_port(), plant.get_desired_state_input_port(parts.belt))
     builder.Connect(builder.AddNamedSystem("belt_feed_forward", ConstantVectorSource([0.0]))
                     .get_output_port(), plant.get_actuation_input_port(parts.belt))
     return pick.get_output_port(), spread.get_input_port()

@@ -34,7 +34,7 @@ from hapc_drake.config.scenario import PlantConfig, TreadmillConfig
 from hapc_drake.config.subject import Subject
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.ports import JOINT_NAMES
-from hapc_drake.sim.ground_reactions import GroundReactions
+from hapc_drake.sim.ground_reactions import GROUND_REACTIONS, GroundReactions
 
 WALKING_FILE = "walking_torques.csv"
 COLUMNS = ("phase", "hip_nm_per_kg_m", "knee_nm_per_kg_m", "ankle_deg", "grf_vertical_bw",
@@ -82,16 +82,6 @@ def read_walking_csv(file: Path) -> WalkingTable:
     rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
     return WalkingTable(rows[:, 0], rows[:, 1], rows[:, 2], np.deg2rad(rows[:, 3]), rows[:, 4],
                         rows[:, 5])
-
-
-def right_leg_motion(ankle: Callable[[np.ndarray], np.ndarray]):
-    """(hip, knee, ankle) rad of the right leg at a phase: the path and the ankle schedule."""
-    path = default_path()
-
-    def at(phase: float) -> tuple[float, float, float]:
-        hip, knee = path.at(np.array([phase]))[0]
-        return hip, knee, float(ankle(np.array([phase]))[0])
-    return at
 
 
 def desired_motion(ankle: Callable[[np.ndarray], np.ndarray], period_s: float, cycles: int,
@@ -178,7 +168,7 @@ def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
     for _ in range(SPEED_ITERATIONS):
         t, torques, forces, actuated = walk_with_servos(ankle, speed)
         speeds.append(speed)
-        pushes.append(steady_mean(t, forces[2] + forces[3]))
+        pushes.append(steady_mean(t, forces[GROUND_REACTIONS.fore_aft].sum(axis=0)))
         if len(speeds) == 1:
             speed *= 1.05
         elif abs(pushes[-1]) < SPEED_TOLERANCE_N:
@@ -201,7 +191,8 @@ def derive_walking(ankle: Callable[[np.ndarray], np.ndarray], source: str
         hip=averaged(torques[actuated.index(SDF_JOINT[JOINT_NAMES[0]])]) / per,
         knee=averaged(torques[actuated.index(SDF_JOINT[JOINT_NAMES[1]])]) / per,
         ankle=ankle(np.arange(GRID) / GRID),
-        grf_vertical=averaged(forces[0]) / weight, grf_fore_aft=averaged(forces[2]) / weight)
+        grf_vertical=averaged(forces[GROUND_REACTIONS.vertical][0]) / weight,
+        grf_fore_aft=averaged(forces[GROUND_REACTIONS.fore_aft][0]) / weight)  # the right foot
     header = [
         "# The recorded person's walking on the treadmill, one gait cycle of the right leg (the",
         "# left is half a cycle behind), phase 0 = the reference path's heel strike.",
