@@ -1,8 +1,8 @@
 # The paper's simulation (§III-D, Fig. 3) with the walking patient on the treadmill (opt-in
 # while it is under development; README: "The treadmill"): 32 cycles of a patient with weak
 # knee extension in stance, weak knee flexion before swing and weak hip flexion in swing, then
-# 32 with milder weakness, on a self-paced belt with 30 % body-weight support. Angles in
-# degrees, times in s.
+# 32 with milder weakness, on a self-paced belt with 30 % body-weight support (as it stands
+# the belt slows almost to rest under this patient: README). Angles in degrees, times in s.
 name: treadmill_high_low_error
 description: >-
   HAPC with a walking patient on the treadmill whose torque deficits ease after 32 of their own
