@@ -125,11 +125,14 @@ class PlantConfig:
 class TreadmillConfig:
     """Where the simulated patient walks (hapc_drake.body.treadmill).
 
-    On the treadmill (the default) the pelvis rides on a vertical rail (fore-aft and pitch
-    held, as by a treadmill exoskeleton's harness), the feet touch a moving belt through
-    compliant point contact with Coulomb friction, a constant-force harness carries
-    `body_weight_support` of the subject's weight, and the H3's ankles follow a gait-phase
-    schedule. `suspended: true` is the leg in the air: pelvis welded, no ground, ankles welded.
+    `suspended: true` (the default while the walking patient is under development) is the leg
+    in the air: pelvis welded, no ground, ankles welded. `false` puts them on the treadmill:
+    the pelvis rides on a vertical rail (fore-aft and pitch held, as by a treadmill
+    exoskeleton's harness), the feet touch a moving belt through compliant point contact with
+    Coulomb friction (the Hunt-Crossley dissipation applies with the lagged and similar
+    solvers; SAP proper uses its own relaxation time), a constant-force harness carries
+    `body_weight_support` of the subject's weight and the H3's, and the H3's ankles follow a
+    gait-phase schedule.
     `belt_speed_m_s` null: the speed at which the subject's intended stance foot moves back
     at their mean cadence (their own walking speed on the belt); with `self_paced` (as the
     pilot's M-Gait) that is the start, and the belt then follows the patient: it slows while
