@@ -1,4 +1,5 @@
-"""Shared fixtures: the bundled scenario, and a helper to run one periodic tick of a system."""
+"""Shared fixtures: the bundled scenario, a helper to run one periodic tick of a system, and one
+to write the bundled scenario with another plant and treadmill."""
 
 import os
 
@@ -6,6 +7,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as `hapc` does (hapc_drake
 
 import pytest  # noqa: E402
 
+from hapc_drake.config.data_files import scenarios_dir  # noqa: E402
 from hapc_drake.config.scenario import load_scenario  # noqa: E402
 
 
@@ -48,3 +50,13 @@ def assert_ilc_laws_hold(rows: list[dict], channels: list[str], phi: float = 0.9
                         expected, rel=1e-5, abs=1e-9)
             checked += 1
     return checked
+
+
+def high_low_error_with(path, *blocks: str):
+    """Write the bundled high_low_error scenario to `path` with its `plant` block replaced by
+    `blocks` (YAML lines such as "plant: {time_step_s: 0.01}"); returns the path."""
+    text = (scenarios_dir() / "high_low_error.yaml").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith(
+        ("plant:", "  time_step", "  integrator", "  max_step"))]
+    path.write_text("\n".join([*lines, *blocks]) + "\n")
+    return path

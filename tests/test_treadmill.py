@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import high_low_error_with
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -151,14 +152,8 @@ def test_deficit_scale_by_hand():
 
 
 def _walking(tmp_path, **plant):
-    text = (models_dir().parent / "scenarios" / "high_low_error.yaml").read_text()
-    path = tmp_path / "walking.yaml"
-    lines = [ln for ln in text.splitlines() if not ln.startswith(("plant:", "  time_step",
-                                                                  "  integrator", "  max_step"))]
-    lines += ["treadmill: {suspended: false}",
-              "plant: {" + ", ".join(f"{k}: {v}" for k, v in plant.items()) + "}"]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return high_low_error_with(tmp_path / "walking.yaml", "treadmill: {suspended: false}",
+                               "plant: {" + ", ".join(f"{k}: {v}" for k, v in plant.items()) + "}")
 
 
 def test_treadmill_needs_the_discrete_plant(tmp_path):

@@ -8,10 +8,10 @@ import json
 
 import numpy as np
 import pytest
+from conftest import high_low_error_with
 
 from hapc_drake.body.treadmill import GRAVITY_M_S2
 from hapc_drake.cli.main import main
-from hapc_drake.config.data_files import scenarios_dir
 from hapc_drake.config.subject import Reflex
 from hapc_drake.ports import JOINT_NAMES
 
@@ -36,13 +36,8 @@ def _is_number(cell: str) -> bool:
     return True
 
 
-def _run(tmp_path, name: str, treadmill: str, duration: float):
-    text = (scenarios_dir() / "high_low_error.yaml").read_text()
-    lines = [ln for ln in text.splitlines() if not ln.startswith(
-        ("plant:", "  time_step", "  integrator", "  max_step"))]
-    lines.append(treadmill)
-    scenario = tmp_path / f"{name}.yaml"
-    scenario.write_text("\n".join(lines) + "\n")
+def _run(tmp_path, name: str, blocks: str, duration: float):
+    scenario = high_low_error_with(tmp_path / f"{name}.yaml", blocks)
     out = tmp_path / name
     assert main(["simulate", str(scenario), "--out", str(out), "--duration", str(duration),
                  "--quiet", "--no-animation"]) == 0

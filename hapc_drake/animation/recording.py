@@ -45,17 +45,17 @@ def keyframes(values: np.ndarray) -> np.ndarray:
 DRAWN_STEP_S = 0.01  # the drawn plant is never stepped; a discrete one takes the treadmill
 
 
-def drawn_positions(plant, ticks: Ticks, i: int, walking: bool) -> np.ndarray:
-    """The plant's positions at tick i: the joints, and on the treadmill the pelvis height and
-    the ankles (the belt, whose pattern is not drawn, at 0)."""
+def drawn_positions(plant, ticks: Ticks, frames: np.ndarray, walking: bool) -> np.ndarray:
+    """The plant's positions at the ticks `frames` (frames × positions): the joints, and on
+    the treadmill the pelvis height and the ankles (the belt, whose pattern is not drawn, at
+    0)."""
     if not walking:
-        return ticks.q[i]
-    q = np.zeros(plant.num_positions())
-    q_index, _ = joint_index_maps(plant)
-    q[q_index] = ticks.q[i]
+        return ticks.q[frames]
+    q = np.zeros((len(frames), plant.num_positions()))
+    q[:, joint_index_maps(plant)[0]] = ticks.q[frames]
     parts = treadmill_parts(plant, plant.GetBodyByName("pelvis").model_instance())
-    q[parts.rail_q] = ticks.body[i, BODY_STATE.index("pelvis_height")]
-    q[parts.ankle_q] = ticks.body[i, BODY_STATE.ankle]
+    q[:, parts.rail_q] = ticks.body[frames, BODY_STATE.index("pelvis_height")]
+    q[:, parts.ankle_q] = ticks.body[frames][:, BODY_STATE.ankle]
     return q
 
 
@@ -78,11 +78,12 @@ def record_html(meshcat: Meshcat, ticks: Ticks, loaded: LoadedScenario) -> str:
     frames = np.arange(0, len(ticks.time), step)
     colours = overlay.colours(ticks.pulse_width[frames])
     keep = keyframes(colours)  # a muscle's colour changes only while it is stimulated
+    positions = drawn_positions(plant, ticks, frames, walking)
     visualizer.StartRecording(set_transforms_while_recording=False)
     for n, i in enumerate(frames):
         at = (n + 0.5) * period  # the middle of frame n (Meshcat takes the floor of t·rate)
         context.SetTime(at)
-        plant.SetPositions(plant_context, drawn_positions(plant, ticks, i, walking))
+        plant.SetPositions(plant_context, positions[n])
         visualizer.ForcedPublish(visualizer_context)
         overlay.draw(ticks.q[i], ticks.q_ref[i],
                      {m: colours[n, m] for m in np.flatnonzero(keep[n])}, at,

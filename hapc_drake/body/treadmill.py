@@ -122,14 +122,22 @@ def treadmill_parts(plant: MultibodyPlant, model: ModelInstanceIndex) -> Treadmi
     rail = plant.GetJointByName(RAIL_JOINT)
     ankles = [plant.GetJointByName(n, model) for n in ANKLE_JOINTS]
     belt = plant.GetJointByName(BELT_JOINT)
-    context = plant.CreateDefaultContext()
-    rail.set_translation(context, 0.0)
-    lowest = min(sole_height(plant, context, foot) for foot in FOOT_BODIES)
     return TreadmillParts(
         belt=belt.model_instance(), rail_q=rail.position_start(), rail_v=rail.velocity_start(),
         ankle_q=np.array([a.position_start() for a in ankles]),
         ankle_v=np.array([a.velocity_start() for a in ankles]),
-        belt_v=belt.velocity_start(), pelvis_height_at_zero_m=-lowest)
+        belt_v=belt.velocity_start(),
+        pelvis_height_at_zero_m=stand_on_belt(plant, plant.CreateDefaultContext()))
+
+
+def stand_on_belt(plant: MultibodyPlant, context) -> float:
+    """Put the pelvis at the height (m, returned) where the lower sole, at the joints' angles
+    in `context`, touches the belt."""
+    rail = plant.GetJointByName(RAIL_JOINT)
+    rail.set_translation(context, 0.0)
+    height = -min(sole_height(plant, context, foot) for foot in FOOT_BODIES)
+    rail.set_translation(context, height)
+    return height
 
 
 def sole_height(plant: MultibodyPlant, context, foot: str) -> float:

@@ -27,12 +27,11 @@ from hapc_drake.body.plant import (
 from hapc_drake.body.treadmill import (
     ANKLE_JOINTS,
     BELT_JOINT,
-    FOOT_BODIES,
     GRAVITY_M_S2,
     RAIL_JOINT,
     exo_mass_kg,
     harness_force_n,
-    sole_height,
+    stand_on_belt,
     treadmill_parts,
 )
 from hapc_drake.config.muscle_bank import MuscleBank
@@ -253,9 +252,7 @@ def start_on_intention(station: Diagram, root_context) -> None:
         names = [m.joint().name() for m in motors]
         for name in ANKLE_JOINTS:
             plant.GetJointByName(name, model).set_angle(context, start[names.index(name)])
-        rail = plant.GetJointByName(RAIL_JOINT)
-        rail.set_translation(context, 0.0)
-        rail.set_translation(context, -min(sole_height(plant, context, f) for f in FOOT_BODIES))
+        stand_on_belt(plant, context)
         belt = station.GetSubsystemByName("belt_speed")
         desired = belt.get_output_port().Eval(belt.GetMyContextFromRoot(root_context))
         plant.GetJointByName(BELT_JOINT).set_translation_rate(context, desired[1])

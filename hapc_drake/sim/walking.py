@@ -22,11 +22,10 @@ from hapc_drake.body.plant import (
     add_leg_plant,
 )
 from hapc_drake.body.treadmill import (
-    FOOT_BODIES,
     GRAVITY_M_S2,
     exo_mass_kg,
     harness_force_n,
-    sole_height,
+    stand_on_belt,
     treadmill_parts,
 )
 from hapc_drake.config.data_files import models_dir
@@ -141,10 +140,7 @@ def walk_with_servos(ankle, speed: float):
     start = trajectory.value(0.0).ravel()
     for k, name in enumerate(actuated):
         plant.GetJointByName(name, model).set_angle(plant_context, start[k])
-    rail = plant.GetJointByName("pelvis_height")
-    rail.set_translation(plant_context, 0.0)
-    rail.set_translation(plant_context, -min(sole_height(plant, plant_context, f)
-                                             for f in FOOT_BODIES))
+    stand_on_belt(plant, plant_context)
     plant.GetJointByName("belt").set_translation_rate(plant_context, -speed)
     simulator.AdvanceTo(CYCLES * DERIVATION_PERIOD_S)
 
