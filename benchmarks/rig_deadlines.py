@@ -1,14 +1,17 @@
-"""Whose missed deadline was it? Runs `hapc rig SCENARIO --duration S` several times beside
+"""Whose late tick was it? Runs `hapc rig SCENARIO --duration S` several times beside
 canaries (one process pinned to each CPU, each a sleep-only 1 kHz loop: no Drake, no devices,
-a few % of a CPU) and matches every missed deadline of a session to the canaries' stalls on the
-shared monotonic clock. A miss that overlaps a canary's stall is the machine's (the hypervisor
-paused a virtual CPU, or the OS did not run a sleeping process for more than 3 ms); a miss
-while every canary was on time is the rig's own. Virtual CPUs stall one at a time too, so a
-single canary on an unpinned CPU misses some of the machine's stalls.
+a few % of a CPU) and matches every late tick of a session to the canaries' stalls on the
+shared monotonic clock. (With `rig.realtime` the loop runs at SCHED_FIFO on the last CPU, where
+a stall of the loop itself also holds that CPU's canary up: only the other canaries' stalls are
+then evidence of the machine's.) A miss that overlaps a canary's
+stall is the machine's (the hypervisor paused a virtual CPU, or the OS did not run a sleeping
+process for more than 3 ms); a miss while every canary was on time is the rig's own. Virtual
+CPUs stall one at a time too, so a single canary on an unpinned CPU misses some of the
+machine's stalls.
 
     python benchmarks/rig_deadlines.py [--runs N] [--duration S] [--scenario NAME] [--out DIR]
 
-Exit 1 if any missed deadline is the rig's own.
+Exit 1 if any late tick is the rig's own.
 """
 
 import argparse
@@ -23,6 +26,7 @@ from pathlib import Path
 CANARY_PERIOD_S = 0.001  # fine enough that every CPU stall of 4 ms or more wakes a canary late
 CANARY_LATE_S = 0.003
 MARGIN_S = 0.002  # clock reads on either side of a stall
+LATE_AFTER_S = 0.005  # hapc_drake.rig.runner's: a tick whose work starts later than this is late
 
 
 def canary(cpu: int, seconds: float, out: Path) -> None:
@@ -45,20 +49,28 @@ def canary(cpu: int, seconds: float, out: Path) -> None:
 
 
 def session_misses(folder: Path) -> tuple[dict, list[tuple[float, float]]]:
-    """The session's rig summary and its missed ticks as (start, end) monotonic intervals."""
+    """The session's rig summary and its late ticks as (due, start) monotonic intervals: from
+    the due time of the first slot the tick's work was for to when it started."""
     rig = json.loads((folder / "summary.json").read_text())["rig"]
-    t0 = rig["t0_monotonic_s"]
+    t0, period = rig["t0_monotonic_s"], 1.0 / rig["timing"]["rate_hz"]
     misses = []
+    last = None
     with open(folder / "ticks.csv", newline="") as f:
         for row in csv.DictReader(f):
-            if row["missed"] in ("1", "True", "true"):
-                due = t0 + float(row["time"])
-                misses.append((due, due + 1e-3 * float(row["latency_ms"])))
+            late_s, skipped = 1e-3 * float(row["late_ms"]), int(row["skipped_before"])
+            if skipped > 0 or late_s > LATE_AFTER_S:
+                due = t0 + (int(row["tick"]) - skipped) * period
+                misses.append((due, due + late_s))
+            last = row
+    if rig.get("lateness", {}).get("refused") and last is not None:
+        # the tick the policy refused never ran: from the last tick's start, the longest gap
+        start = t0 + int(last["tick"]) * period + 1e-3 * float(last["late_ms"])
+        misses.append((start, start + 1e-3 * rig["lateness"]["exo_link"]["worst_ms"]))
     return rig, misses
 
 
 def machine_stall_ms(miss: tuple[float, float], stalls: list[list[float]]) -> float | None:
-    """The largest lateness (ms) of a canary slot whose stall meets the missed tick's interval,
+    """The largest lateness (ms) of a canary slot whose stall meets the late tick's interval,
     or None if every canary was on time then."""
     start, end = miss
     met = [lat for d, lat in stalls if d - MARGIN_S <= end and start <= d + lat + MARGIN_S]
@@ -99,11 +111,11 @@ def main() -> int:
                  for c, f in zip(cpus, canary_files, strict=True)]
         rc = subprocess.call([sys.executable, "-m", "hapc_drake.cli", "rig", args.scenario,
                               "--duration", str(args.duration), "--out", str(folder), "--force",
-                              "--quiet"])
+                              "--quiet", "--no-view"])
         for w in watch:
             w.terminate()
             w.wait()
-        if rc != 0 or not (folder / "summary.json").exists():
+        if rc not in (0, 3, 4) or not (folder / "summary.json").exists():  # 4: a fault
             print(f"run {i + 1}: hapc rig exited {rc} without a summary", file=sys.stderr)
             return 2
         stalls = ([s for f in canary_files for s in json.loads(f.read_text())["late"]]
@@ -112,25 +124,25 @@ def main() -> int:
         during = [machine_stall_ms(m, stalls) for m in misses] if stalls is not None else None
         machine = None if during is None else sum(d is not None for d in during)
         runs.append({"session": str(folder), "ended": rig["ended"], "ticks": rig["timing"]["ticks"],
-                     "missed_ticks": len(misses), "machine_stalls": stall_count(stalls or []),
+                     "late_ticks": len(misses), "machine_stalls": stall_count(stalls or []),
                      "misses_during_machine_stall": machine,
                      "misses_rig_own": None if machine is None else len(misses) - machine,
                      "misses": [{"time_s": round(a - rig["t0_monotonic_s"], 3),
-                                 "latency_ms": round(1e3 * (b - a), 1),
+                                 "late_ms": round(1e3 * (b - a), 1),
                                  "canary_late_ms": None if during is None else during[j]}
                                 for j, (a, b) in enumerate(misses)],
                      "latency_p99_ms": rig["timing"]["latency_p99_ms"],
                      "latency_max_ms": rig["timing"]["latency_max_ms"]})
         r = runs[-1]
-        print(f"run {i + 1}: {r['ticks']} ticks, {r['missed_ticks']} missed "
+        print(f"run {i + 1}: {r['ticks']} ticks, {r['late_ticks']} late "
               f"({r['misses_during_machine_stall']} during a machine stall), "
               f"machine stalls {r['machine_stalls']}, latency p99 {r['latency_p99_ms']} ms, "
               f"max {r['latency_max_ms']} ms; {r['ended']}", flush=True)
     (args.out / "report.json").write_text(json.dumps(runs, indent=1))
     own = sum(r["misses_rig_own"] or 0 for r in runs)
-    clean = sum(r["missed_ticks"] == 0 for r in runs)
-    print(f"{clean} of {len(runs)} sessions without a missed deadline; "
-          f"missed deadlines not explained by a machine stall: {own}")
+    clean = sum(r["late_ticks"] == 0 for r in runs)
+    print(f"{clean} of {len(runs)} sessions without a late tick; "
+          f"late ticks not explained by a machine stall: {own}")
     return 1 if own else 0
 
 

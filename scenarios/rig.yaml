@@ -27,7 +27,9 @@ rig:
     stale_after_s: 0.030     # Technaid's own driver: nothing for 30 ms = link lost
     range_margin_deg: 5.0    # within this of a range stop only torque inwards passes
   emulate: []
-  deadline_misses_allowed: 0
+  late_ticks_allowed: 100    # more late ticks (each within the devices' budgets) than this
+  late_window_s: 10.0        # within this window stop the session (README: lateness)
+  realtime: true             # real-time scheduling, memory locked, a CPU of its own: where allowed
 # The simulated subject the emulated exoskeleton walks (used only with --emulate exo): a
 # healthy walker, as in pilot_experiment.
 human:

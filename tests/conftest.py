@@ -60,3 +60,26 @@ def high_low_error_with(path, *blocks: str):
         ("plant:", "  time_step", "  integrator", "  max_step"))]
     path.write_text("\n".join([*lines, *blocks]) + "\n")
     return path
+
+
+# A headless browser for the tests that look at a page (the animation, the rig's live view).
+import shutil  # noqa: E402
+
+CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
+                                               "google-chrome")) if p), None)
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None, reason="no Chromium found (Debian: apt-get install chromium); the "
+    "page is not rendered")
+
+
+def tolerant_rig_scenario(folder):
+    """rig_emulated (written into `folder`) with an exo link budget of 0.5 s and no limit on late
+    ticks: a stall of this shared machine must not end a session whose subject is something
+    else."""
+    from hapc_drake.config.data_files import scenarios_dir
+
+    text = (scenarios_dir() / "rig_emulated.yaml").read_text()
+    file = folder / "rig_tolerant.yaml"
+    file.write_text(text.replace("late_ticks_allowed: 100 ", "late_ticks_allowed: 100000 ")
+                    .replace("stale_after_s: 0.030", "stale_after_s: 0.500"))
+    return file

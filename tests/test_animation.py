@@ -11,7 +11,6 @@ import contextlib
 import io
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -22,6 +21,7 @@ from pathlib import Path
 import msgpack
 import numpy as np
 import pytest
+from conftest import CHROMIUM, needs_chromium
 from pydrake.common.yaml import yaml_load
 
 from hapc_drake.animation import ANIMATION_FILE
@@ -30,11 +30,6 @@ from hapc_drake.animation.scene import SATURATION_RGB, THRESHOLD_RGB
 from hapc_drake.cli.main import build_parser, main
 from hapc_drake.results.ticks_csv import read_table
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
-                                               "google-chrome")) if p), None)
-needs_chromium = pytest.mark.skipif(
-    CHROMIUM is None, reason="no Chromium found (Debian: apt-get install chromium); the "
-    "animation is not rendered")
 SECONDS = 3.0  # of high_low_error: 300 ticks at 100 Hz, 75 frames at 25 Hz
 TICKS_PER_FRAME = 4
 

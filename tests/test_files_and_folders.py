@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from conftest import tolerant_rig_scenario
 
 from hapc_drake.cli.main import main
 from hapc_drake.config.data_files import models_dir, scenarios_dir
@@ -300,19 +301,10 @@ def test_progress_in_a_log_is_a_few_plain_lines(tmp_path):
     assert 1 <= len(progress) <= 12 and progress[-1].strip().startswith("simulating 100%")
 
 
-def tolerant_rig_scenario(folder: Path) -> Path:
-    """rig_emulated with a watchdog that tolerates the stalls of a shared machine."""
-    text = (scenarios_dir() / "rig_emulated.yaml").read_text()
-    file = folder / "rig_tolerant.yaml"
-    file.write_text(text.replace("deadline_misses_allowed: 0", "deadline_misses_allowed: 100")
-                    .replace("stale_after_s: 0.030", "stale_after_s: 0.500"))
-    return file
-
-
 def test_a_killed_rig_session_stays_marked_and_report_says_so(tmp_path, capsys):
     out = tmp_path / "session"
     scenario = tolerant_rig_scenario(tmp_path)
-    process = start("rig", scenario, "--duration", "60", "--out", out)
+    process = start("rig", scenario, "--duration", "60", "--no-view", "--out", out)
     deadline = time.monotonic() + 120
     while rows_in(out / "ticks.csv") < 100:
         assert process.poll() is None, process.communicate()
@@ -333,9 +325,9 @@ def test_a_killed_rig_session_stays_marked_and_report_says_so(tmp_path, capsys):
         in report.stdout
     assert (out / "INCOMPLETE").is_file() and (out / "summary.json").is_file()
     # A rerun into it needs --force, which keeps the session aside; a whole session is unmarked.
-    assert_refused(hapc("rig", scenario, "--duration", "1", "--quiet", "--out", out), out,
-                   "holds an unfinished run")
-    rerun = hapc("rig", scenario, "--duration", "1", "--quiet", "--out", out, "--force")
+    quick = ("--duration", "1", "--quiet", "--no-view")
+    assert_refused(hapc("rig", scenario, *quick, "--out", out), out, "holds an unfinished run")
+    rerun = hapc("rig", scenario, *quick, "--out", out, "--force")
     assert rerun.returncode == 0, rerun.stderr
     assert not (out / "INCOMPLETE").exists() and (out / "summary.json").is_file()
     (aside,) = tmp_path.glob("session.old-*")

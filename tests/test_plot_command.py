@@ -12,6 +12,7 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from conftest import tolerant_rig_scenario
 
 from hapc_drake.cli.main import main
 from hapc_drake.config.data_files import scenarios_dir
@@ -189,16 +190,13 @@ def test_fitness_png_of_a_model_mismatch_run(tmp_path, capsys):
 
 
 def test_a_rig_session_plots_as_hapc_report_drew_it(tmp_path, capsys):
-    text = (scenarios_dir() / "rig_emulated.yaml").read_text()
-    tolerant = tmp_path / "rig_tolerant.yaml"  # a stall of this shared machine must not stop it
-    tolerant.write_text(text.replace("deadline_misses_allowed: 0", "deadline_misses_allowed: 100")
-                        .replace("stale_after_s: 0.030", "stale_after_s: 0.500"))
+    tolerant = tolerant_rig_scenario(tmp_path)  # a stall of this machine must not stop it
     session = tmp_path / "session"
-    assert main(["rig", str(tolerant), "--duration", "2.5", "--out", str(session),
+    assert main(["rig", str(tolerant), "--duration", "2.5", "--no-view", "--out", str(session),
                  "--quiet"]) == 0
     folder = tmp_path / "again"
     originals = without_figures(session, folder)  # drawn by the session's report
-    assert sorted(originals) == RUN_FIGURES
+    assert sorted(originals) == sorted([*RUN_FIGURES, "rig_session.png"])
     capsys.readouterr()
     assert main(["plot", str(folder)]) == 0
     assert f"{folder} (rig session rig_emulated (HAPC))" in capsys.readouterr().out

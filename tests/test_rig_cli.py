@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import tolerant_rig_scenario
 
 from hapc_drake.cli.main import main
 
@@ -24,22 +25,10 @@ def rows_in(path: Path) -> int:
         return max(0, sum(1 for _ in f) - 1)
 
 
-def tolerant_scenario(folder: Path) -> Path:
-    """rig_emulated with a watchdog that tolerates missed deadlines and exo data up to 0.5 s
-    old: a stall of this shared machine must not end the session before the signal."""
-    from hapc_drake.config.data_files import scenarios_dir
-
-    text = (scenarios_dir() / "rig_emulated.yaml").read_text()
-    file = folder / "rig_tolerant.yaml"
-    file.write_text(text.replace("deadline_misses_allowed: 0", "deadline_misses_allowed: 100")
-                    .replace("stale_after_s: 0.030", "stale_after_s: 0.500"))
-    return file
-
-
 def start(out: Path) -> subprocess.Popen:
-    scenario = tolerant_scenario(out.parent)
+    scenario = tolerant_rig_scenario(out.parent)
     return subprocess.Popen([*HAPC, "rig", str(scenario), "--duration", "60", "--out",
-                             str(out), "--quiet"], stdout=subprocess.PIPE,
+                             str(out), "--quiet", "--no-view"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
@@ -58,18 +47,37 @@ def test_a_stop_signal_ends_the_session_cleanly(tmp_path, signum):
     wait_for_rows(out, 150, process)
     process.send_signal(signum)
     stdout, stderr = process.communicate(timeout=30)
-    assert process.returncode == 0, stderr
+    assert process.returncode == 3, stderr  # the operator's stop
     summary = json.loads((out / "summary.json").read_text())
     rig = summary["rig"]
-    assert rig["ended"] == "safe state after operator_stop"
+    assert rig["ended"].startswith("safe state after operator_stop: operator stop (")
+    assert rig["outcome"] == "operator_stop"
     assert signal.Signals(signum).name in rig["faults"][0]["message"]
     assert rig["stop_signal_to_safe_state_ms"] < 100.0  # Ll_stop written, exo motor-stopped
     steps = {s["step"]: s for s in rig["shutdown"]}
     assert steps["Ll_stop"]["started_after_ms"] < 100.0 and steps["Ll_stop"]["error"] is None
     assert list(steps) == ["Ll_stop", "exo motor-stopped", "close devices"]
-    assert "missed deadlines: " in stdout and "session ended: safe state after operator_stop" \
-        in stdout
+    assert "late ticks " in stdout and "session ended: safe state after operator_stop" in stdout
+    assert "stopping at " in stderr and "writing results" in stdout
     assert (out / "fig3_adaptation.png").is_file() and (out / "animation.html").is_file()
+
+
+def test_ctrl_c_while_the_results_are_written_does_not_lose_them(tmp_path):
+    out = tmp_path / "session"
+    process = subprocess.Popen([*HAPC, "rig", str(tolerant_rig_scenario(tmp_path)), "--duration",
+                                "2", "--out", str(out), "--quiet", "--no-view"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in process.stdout:  # "writing results…" is flushed the moment writing starts
+        if line.startswith("writing results"):
+            break
+    process.send_signal(signal.SIGINT)
+    process.send_signal(signal.SIGINT)
+    rest, stderr = process.communicate(timeout=120)
+    assert process.returncode == 0, stderr  # the session had completed its duration
+    assert "Traceback" not in stderr and "session ended: completed" in rest
+    for name in ("summary.json", "fig3_adaptation.png", "rig_session.png", "animation.html"):
+        assert (out / name).is_file(), name
+    assert not (out / "INCOMPLETE").exists()
 
 
 def test_sigkill_loses_at_most_the_last_second_and_report_remakes_the_rest(tmp_path, capsys):

@@ -1,4 +1,5 @@
-"""Real-time runner: schedule, missed deadlines and stats on a fake clock; signals and shutdown."""
+"""Real-time runner: schedule, late and skipped ticks and stats on a fake clock; signals and
+shutdown."""
 
 import os
 import signal
@@ -54,9 +55,10 @@ def test_absolute_schedule_does_not_drift():
     assert stats.ticks == 1000 and [n for n, _ in seen] == list(range(1000))
     cols = stats.columns()
     np.testing.assert_array_equal(cols["due_s"], T0 + np.arange(1000) * P)
-    assert np.all(np.abs(cols["lateness_s"]) < 1e-9)
+    assert np.all(np.abs(cols["late_s"]) < 1e-9)
     np.testing.assert_allclose(cols["latency_s"], 0.003, atol=1e-9)
-    assert stats.missed_deadlines == 0
+    np.testing.assert_allclose(cols["gap_s"][1:], P, atol=1e-9)
+    assert stats.late_ticks == 0 and stats.skipped_ticks == 0
 
 
 def test_late_wakeups_do_not_accumulate():
@@ -65,47 +67,81 @@ def test_late_wakeups_do_not_accumulate():
     fake = FakeTime(oversleep=[3e-4] * 2000)
     stats, seen, _ = run_fake(lambda k: 0.002, duration_s=10.0, fake=fake)
     assert stats.ticks == 1000
-    assert stats.jitter_max_s == pytest.approx(3e-4, abs=1e-9)
+    assert stats.late_max_s == pytest.approx(3e-4, abs=1e-9)
+    assert stats.late_ticks == 0  # 0.3 ms is within LATE_AFTER_S
     assert seen[-1][1] == pytest.approx(T0 + 999 * P + 3e-4, abs=1e-9)
 
 
-def test_slow_tick_is_missed_and_skips_without_a_burst():
-    # Tick 5 takes 25 ms: it ends at 75 ms, after slots 6 (60 ms) and 7 (70 ms) were due.
+def test_slow_tick_skips_the_slots_it_overran_without_a_burst():
+    # Tick 5 takes 25 ms: it ends at 75 ms, after slots 6 (60 ms) and 7 (70 ms) were due. Slot 6
+    # is skipped, slot 7 runs at once (its work 15 ms later than slot 6's was due), then 8 on time.
     stats, seen, _ = run_fake(lambda k: 0.025 if k == 5 else 0.001, duration_s=0.2)
     ns = [n for n, _ in seen]
-    assert ns == [0, 1, 2, 3, 4, 5, *range(8, 20)]
-    assert stats.overruns == 1 and stats.skipped_ticks == 2 and stats.missed_deadlines == 3
+    assert ns == [0, 1, 2, 3, 4, 5, *range(7, 20)]
+    assert stats.skipped_ticks == 1 and stats.late_ticks == 1
     assert stats.ticks + stats.skipped_ticks == 20
     starts = np.array([t for _, t in seen])
-    assert starts[6] == pytest.approx(T0 + 0.08, abs=1e-9)  # the next future slot, on time
-    assert np.all(np.diff(starts) >= P - 1e-9)  # never two ticks closer than a period
-    row = stats.row(5)
-    assert row.missed and row.skipped == 2 and row.latency_s == pytest.approx(0.025)
+    assert starts[6] == pytest.approx(T0 + 0.075, abs=1e-9)
+    assert starts[7] == pytest.approx(T0 + 0.08, abs=1e-9)
+    assert np.all(np.diff(starts) >= 0.005 - 1e-9)  # no burst: never two ticks back to back
+    row = stats.row(6)
+    assert row.n == 7 and row.skipped_before == 1 and row.late
+    assert row.late_s == pytest.approx(0.015) and row.gap_s == pytest.approx(0.025)
+    assert stats.row(5).latency_s == pytest.approx(0.025)
+
+
+@pytest.mark.parametrize("stall_ms, runs, skipped", [(5, 3, 0), (15, 4, 1), (25, 5, 2),
+                                                     (60, 9, 6)])
+def test_a_late_wakeup_runs_the_latest_due_slot(stall_ms, runs, skipped):
+    # The wait before slot 3 overshoots by the stall (+ 0.5 ms, off the slots' due times): the
+    # tick runs the latest slot whose due time has passed; the slots before it are skipped, and
+    # the gap since tick 2 is the stall + a period.
+    stall = stall_ms / 1e3 + 5e-4
+    fake = FakeTime(oversleep=[0.0, 0.0, stall])
+    stats, seen, _ = run_fake(lambda k: 0.001, duration_s=0.2, fake=fake)
+    row = stats.row(3)
+    assert row.n == runs and row.skipped_before == skipped
+    assert row.late_s == pytest.approx(stall, abs=1e-9)
+    assert row.gap_s == pytest.approx(P + stall, abs=1e-9)
+    assert row.late
+
+
+def test_admit_sees_each_tick_before_it_runs_and_can_end_the_run():
+    seen_ticks: list[R.TickStart] = []
+
+    def admit(tick: R.TickStart) -> bool:
+        seen_ticks.append(tick)
+        return tick.n < 4
+
+    stats, seen, _ = run_fake(lambda k: 0.001, duration_s=1.0, admit=admit)
+    assert [n for n, _ in seen] == [0, 1, 2, 3] and stats.ticks == 4
+    assert [t.n for t in seen_ticks] == [0, 1, 2, 3, 4]  # tick 4 was refused: never ran
 
 
 def test_deadline_edges():
-    # Ending exactly at the next due time is on time; 0.5 ms later skips one slot.
+    # Ending exactly at the next due time is on time; 0.5 ms later, slot 1 runs 0.5 ms late.
     stats, seen, _ = run_fake(lambda k: P if k == 0 else 0.001, duration_s=0.05)
-    assert [n for n, _ in seen] == [0, 1, 2, 3, 4] and stats.missed_deadlines == 0
+    assert [n for n, _ in seen] == [0, 1, 2, 3, 4] and stats.late_ticks == 0
     stats, seen, _ = run_fake(lambda k: 0.0105 if k == 0 else 0.001, duration_s=0.05)
-    assert [n for n, _ in seen] == [0, 2, 3, 4] and stats.missed_deadlines == 2
-    # An overrun of the last slot is missed, but slots past the end are not "skipped".
+    assert [n for n, _ in seen] == [0, 1, 2, 3, 4] and stats.late_ticks == 0
+    assert stats.row(1).late_s == pytest.approx(5e-4)
+    # An overrun of the last slot: slots past the end are not "skipped".
     stats, seen, _ = run_fake(lambda k: 0.05 if k == 2 else 0.001, duration_s=0.03)
-    assert stats.ticks == 3 and stats.overruns == 1 and stats.skipped_ticks == 0
+    assert stats.ticks == 3 and stats.skipped_ticks == 0
 
 
-def test_next_slot():
-    assert R.next_slot(3, T0 + 0.035, T0, P) == 4
-    assert R.next_slot(3, T0 + 0.040, T0, P) == 4
-    assert R.next_slot(3, T0 + 0.0400001, T0, P) == 5
-    assert R.next_slot(3, T0 + 0.050, T0, P) == 6  # slot 5 due exactly now is already past
-    assert R.next_slot(3, T0 + 0.1234, T0, P) == 13
+def test_latest_due_slot():
+    assert R.latest_due_slot(4, T0 + 0.035, T0, P) == 4  # slot 4 not due yet: itself
+    assert R.latest_due_slot(4, T0 + 0.040, T0, P) == 4
+    assert R.latest_due_slot(4, T0 + 0.0499999, T0, P) == 4
+    assert R.latest_due_slot(4, T0 + 5 * P, T0, P) == 5  # slot 5 due exactly now
+    assert R.latest_due_slot(4, T0 + 0.1234, T0, P) == 12
 
 
 def test_stats_on_known_latencies():
     # Tick k takes (k + 1) · 0.05 ms, k = 0 … 99: latencies 0.05 … 5 ms, all within the period.
     stats, _, _ = run_fake(lambda k: (k + 1) * 5e-5, duration_s=1.0)
-    assert stats.ticks == 100 and stats.missed_deadlines == 0
+    assert stats.ticks == 100 and stats.late_ticks == 0
     # NumPy's linear interpolation: p50 = 50.5 · 0.05 ms, p99 at rank 98.01 → 99.01 · 0.05 ms.
     assert stats.latency_p50_s == pytest.approx(50.5 * 5e-5, rel=1e-9)
     assert stats.latency_p99_s == pytest.approx(99.01 * 5e-5, rel=1e-9)
@@ -115,12 +151,13 @@ def test_stats_on_known_latencies():
     assert summary["ticks"] == 100 and summary["latency_max_s"] == stats.latency_max_s
 
 
-def test_jitter_on_known_lateness():
+def test_lateness_figures_on_known_lateness():
     late = [0.0, 1e-4, 2e-4, 3e-4] * 5  # the first sleep is before tick 1 (tick 0 is due at t0)
     stats, _, _ = run_fake(lambda k: 0.001, duration_s=0.2, fake=FakeTime(oversleep=late))
     lateness = np.array([0.0, *late[:19]])
     assert stats.jitter_std_s == pytest.approx(lateness.std(), abs=1e-9)
-    assert stats.jitter_max_s == pytest.approx(3e-4, abs=1e-9)
+    assert stats.late_max_s == pytest.approx(3e-4, abs=1e-9)
+    assert stats.late_p99_s == pytest.approx(np.percentile(lateness, 99), abs=1e-9)
 
 
 def test_should_stop_on_tick_end_and_accumulated_stats():
@@ -149,7 +186,7 @@ def test_exception_in_step_propagates_and_keeps_the_rows():
 def test_spin_wait_reaches_the_due_time():
     fake = FakeTime(per_read_s=1e-5)  # every clock read costs 10 µs
     stats, _, _ = run_fake(lambda k: 0.002, duration_s=0.1, fake=fake, spin_s=5e-4)
-    late = stats.columns()["lateness_s"]
+    late = stats.columns()["late_s"]
     assert stats.ticks == 10 and np.all(late >= 0) and np.all(late < 5e-5)
     assert all(dt == pytest.approx(P - 0.002 - 5e-4, abs=1e-4) for dt in fake.sleeps)
 
@@ -161,7 +198,7 @@ def test_short_real_clock_run_accounts_for_every_slot():
     elapsed = time.monotonic() - t
     assert stats.ticks + stats.skipped_ticks == 30 and stats.ticks >= 1
     assert 0.28 <= elapsed < 2.0
-    assert np.all(stats.columns()["lateness_s"] >= 0.0)
+    assert np.all(stats.columns()["late_s"] >= 0.0)
 
 
 # --- signals and shutdown -----------------------------------------------------------------------

@@ -158,8 +158,8 @@ def run_ticks(wd, n_ticks, fault_at=None, inject=None):
     out = []
     for n in range(n_ticks):
         now = 1.0 + n * PERIOD
-        kw = dict(now_s=now, last_exo_reading_time_s=now - 0.004, deadline_missed=False,
-                  transport_error=None, signals=healthy_signals(n))
+        kw = dict(now_s=now, last_exo_reading_time_s=now - 0.004, transport_error=None,
+                  signals=healthy_signals(n))
         if n == fault_at:
             inject(kw)
         out.append(wd.check(**kw))
@@ -167,7 +167,6 @@ def run_ticks(wd, n_ticks, fault_at=None, inject=None):
 
 
 INJECTIONS = {
-    S.DEADLINE_MISSED: lambda kw: kw.update(deadline_missed=True),
     S.TRANSPORT_ERROR: lambda kw: kw.update(transport_error="CAN bus off"),
     S.NON_FINITE: lambda kw: kw["signals"].update({"exo.torque": np.array([0, 0, np.nan, 0])}),
     S.STALE_EXO: lambda kw: kw.update(last_exo_reading_time_s=kw["now_s"] - 0.031),
@@ -196,17 +195,17 @@ def test_watchdog_trips_at_the_right_tick_and_latches(code):
 
 def test_watchdog_keeps_the_first_fault():
     wd = S.Watchdog()
-    f1 = wd.check(1.0, 0.999, True, None, {})
-    f2 = wd.check(1.01, 1.009, False, "serial gone", {"x": np.array([np.inf])})
-    assert f1.code == S.DEADLINE_MISSED and f2 is f1 and f1.time_s == 1.0
+    f1 = wd.check(1.0, 0.9, None, {})
+    f2 = wd.check(1.01, 1.009, "serial gone", {"x": np.array([np.inf])})
+    assert f1.code == S.STALE_EXO and f2 is f1 and f1.time_s == 1.0
     assert wd.trip(S.ELECTRODE_ERROR, "ch 1", 1.02, channel=1) is f1
 
 
 def test_watchdog_same_tick_priority_names_the_others():
     wd = S.Watchdog()
-    f = wd.check(1.0, 0.9, True, "timeout", {"q": np.array([np.nan])})
+    f = wd.check(1.0, 0.9, "timeout", {"q": np.array([np.nan])})
     assert f.code == S.TRANSPORT_ERROR
-    assert "stale_exo" in f.message and "non_finite" in f.message and "deadline" in f.message
+    assert "stale_exo" in f.message and "non_finite" in f.message
 
 
 def test_watchdog_stale_at_exactly_30_ms_does_not_trip():
@@ -214,40 +213,37 @@ def test_watchdog_stale_at_exactly_30_ms_does_not_trip():
     last reading at 1.10 s: checks at 1.11, 1.12, 1.13 (age 30 ms) pass, 1.14 (40 ms) trips."""
     wd = S.Watchdog()
     last = 1.10
-    assert [wd.check(t, last, False, None, {}) for t in (1.11, 1.12, 1.13)] == [None] * 3
-    f = wd.check(1.14, last, False, None, {})
+    assert [wd.check(t, last, None, {}) for t in (1.11, 1.12, 1.13)] == [None] * 3
+    f = wd.check(1.14, last, None, {})
     assert f.code == S.STALE_EXO and f.time_s == 1.14 and "40.0 ms" in f.message
     wd2 = S.Watchdog()
-    assert wd2.check(0.130, 0.100, False, None, {}) is None  # 0.13 − 0.10 = 0.0300000000000000027
-    assert wd2.check(0.130001, 0.100, False, None, {}).code == S.STALE_EXO
+    assert wd2.check(0.130, 0.100, None, {}) is None  # 0.13 − 0.10 = 0.0300000000000000027
+    assert wd2.check(0.130001, 0.100, None, {}).code == S.STALE_EXO
     wd3 = S.Watchdog(stale_after_s=0.05)
-    assert wd3.check(1.05, 1.0, False, None, {}) is None
-    assert wd3.check(1.0501, 1.0, False, None, {}).code == S.STALE_EXO
+    assert wd3.check(1.05, 1.0, None, {}) is None
+    assert wd3.check(1.0501, 1.0, None, {}).code == S.STALE_EXO
 
 
 def test_watchdog_stale_without_any_reading_and_clock_mismatch():
     wd = S.Watchdog()
-    assert wd.check(5.00, None, False, None, {}) is None  # counted from the first check
-    assert wd.check(5.03, None, False, None, {}) is None
-    assert wd.check(5.04, None, False, None, {}).code == S.STALE_EXO
-    assert S.Watchdog().check(5.0, 5.1, False, None, {}).code == S.STALE_EXO  # reading in future
-    assert S.Watchdog().check(5.0, math.nan, False, None, {}).code == S.STALE_EXO
+    assert wd.check(5.00, None, None, {}) is None  # counted from the first check
+    assert wd.check(5.03, None, None, {}) is None
+    assert wd.check(5.04, None, None, {}).code == S.STALE_EXO
+    assert S.Watchdog().check(5.0, 5.1, None, {}).code == S.STALE_EXO  # reading in future
+    assert S.Watchdog().check(5.0, math.nan, None, {}).code == S.STALE_EXO
 
 
-def test_watchdog_operator_stop_and_deadline_tolerance():
+def test_watchdog_operator_stop_and_fault_codes():
     wd = S.Watchdog()
-    assert wd.check(1.0, 1.0, False, None, {}) is None
+    assert wd.check(1.0, 1.0, None, {}) is None
     wd.request_stop("operator pressed stop")
-    f = wd.check(1.01, 1.01, False, None, {})
+    f = wd.check(1.01, 1.01, None, {})
     assert f.code == S.OPERATOR_STOP and f.message == "operator pressed stop"
-    wd = S.Watchdog(deadline_misses_allowed=1)
-    assert wd.check(1.0, 1.0, True, None, {}) is None
-    assert wd.check(1.01, 1.01, False, None, {}) is None  # the count is of consecutive misses
-    assert wd.check(1.02, 1.02, True, None, {}) is None
-    assert wd.check(1.03, 1.03, True, None, {}).code == S.DEADLINE_MISSED
+    wd = S.Watchdog()
+    assert wd.trip(S.LATE_TICK, "tick 35 ms after the one before", 2.0).code == S.LATE_TICK
     with pytest.raises(ValueError, match="unknown fault code"):
         wd.trip("oops", "", 0.0)
-    assert set(S.FAULT_CODES) >= {"none", "stale_exo", "deadline_missed", "transport_error",
+    assert set(S.FAULT_CODES) >= {"none", "stale_exo", "late_tick", "transport_error",
                                   "non_finite", "operator_stop", "electrode_error", "limit_hit"}
 
 
@@ -262,7 +258,7 @@ def test_watchdog_does_not_trip_on_healthy_input(ages, sigs):
     signals = {f"s{i}": a for i, a in enumerate(sigs)}
     for n, age in enumerate(ages):
         now = 100.0 + n * PERIOD
-        assert wd.check(now, now - age, False, None, signals) is None
+        assert wd.check(now, now - age, None, signals) is None
 
 
 def test_per_tick_cost_of_the_safety_layer():
@@ -276,7 +272,7 @@ def test_per_tick_cost_of_the_safety_layer():
     t = time.perf_counter()
     for i in range(n):
         now = i * PERIOD
-        wd.check(now, now - 0.005, False, None, sig)
+        wd.check(now, now - 0.005, None, sig)
         S.safe_pulse_widths(cmd, cap, S.RM3_LL_MAX_POINT_US, on, 0.5)
         S.safe_torques(tq, angles_rad=q)
     per_tick = (time.perf_counter() - t) / n

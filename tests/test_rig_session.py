@@ -21,12 +21,12 @@ from hapc_drake.sim.simulate import simulate
 SECONDS = 20.0
 
 
-def tolerant(loaded, misses: int, stale_after_s: float = 0.5):
-    """The scenario with a watchdog that tolerates `misses` consecutive missed deadlines and
-    exo data up to `stale_after_s` old: a rare stall of this shared machine (20–50 ms, see the
-    README) must not end a session whose subject is something else."""
+def tolerant(loaded, stale_after_s: float = 0.5):
+    """The scenario with an exo link budget (and data age) of `stale_after_s` and no limit on
+    late ticks: a rare stall of this shared machine (20–250 ms, see the README) must not end a
+    session whose subject is something else."""
     exo = dataclasses.replace(loaded.scenario.rig.exo, stale_after_s=stale_after_s)
-    rig = dataclasses.replace(loaded.scenario.rig, deadline_misses_allowed=misses, exo=exo)
+    rig = dataclasses.replace(loaded.scenario.rig, late_ticks_allowed=100000, exo=exo)
     return dataclasses.replace(loaded, scenario=dataclasses.replace(loaded.scenario, rig=rig))
 
 
@@ -47,15 +47,15 @@ def walked(loaded, tmp_path_factory):
     the machine's, not the rig's: see the README's real-time figures)."""
     for _ in range(3):
         out = tmp_path_factory.mktemp("walk")
-        summary = run_session(tolerant(loaded, 100), out, duration_s=SECONDS, quiet=True)
-        if summary["rig"]["ended"] == "duration reached":
+        summary = run_session(tolerant(loaded), out, duration_s=SECONDS, quiet=True)
+        if summary["rig"]["outcome"] == "completed":
             break
     return out, summary
 
 
 def test_twenty_seconds_of_emulated_walking_resemble_the_simulation(loaded, walked):
     out, summary = walked
-    assert summary["rig"]["ended"] == "duration reached"
+    assert summary["rig"]["outcome"] == "completed"
     # slots lost to the machine's own stalls are skipped, not run late (this VM loses up to
     # ~6 % of a 20 s run to them at times: benchmarks/scheduling.py, README "Real-time figures")
     assert summary["rig"]["timing"]["ticks"] >= 0.85 * SECONDS * 100
@@ -91,7 +91,8 @@ def test_session_folder_holds_the_results_and_timing(walked):
     assert timing["latency_p50_ms"] <= timing["latency_p99_ms"] <= timing["latency_max_ms"]
     assert timing["rate_hz"] == 100.0
     row = read_csv(out / "ticks.csv")[-1]
-    for column in ("tick", "latency_ms", "lateness_ms", "missed", "fault", "K_right_knee_swing",
+    for column in ("tick", "latency_ms", "late_ms", "skipped_before", "data_age_ms", "fault",
+                   "K_right_knee_swing",
                    "gamma_hamstrings_r_swing", "exo_torque_sent_right_knee",
                    "pw_delivered_quadriceps_l"):
         assert column in row
@@ -99,13 +100,14 @@ def test_session_folder_holds_the_results_and_timing(walked):
         "Ll_stop", "exo motor-stopped", "close devices"]
 
 
-FAULTS = [  # injected kind, the fault it must end in, the longest time to detect it (s)
+FAULTS = [  # injected fault (--inject's form), the fault it must end in, the longest time to
+    # detect it (s)
     ("exo-silence", "stale_exo", 0.045),
     ("exo-late", "stale_exo", 0.06),
     ("exo-corrupt", "transport_error", 0.03),
     ("stimulator-silence", "transport_error", 0.30),
     ("stimulator-garbage", "transport_error", 0.10),
-    ("slow-tick", "deadline_missed", 0.03),
+    ("stall:60", "late_tick", 0.08),
 ]
 
 
@@ -120,23 +122,22 @@ def motor_stopped(exo, within_s: float = 1.0) -> bool:
 
 def _session_with_fault(loaded, out, kind, code, within_s):
     """A 3 s session with the fault injected at `at` s (returned): 1 s, or 0.3 s for the
-    faults whose watchdog is strict (`slow-tick`: no missed deadline at all; the stale exo
-    faults: 30 ms), so that one of this machine's stalls before the injection is less likely.
+    faults whose budget is strict (a stall, the stale exo faults: 30 ms), so that one of this
+    machine's stalls before the injection is less likely.
     The watchdog is as strict as the bundled scenario in what the test is about and tolerant
     elsewhere. This shared machine stalls the whole process now and then (20–250 ms, see the
     README): a stall that trips the watchdog before the injection, or delays the detection or
     the safe actions past their bounds, is the machine's, and the session is run again (at most
     three times, five for the strict ones)."""
     strict_stale = loaded.scenario.rig.exo.stale_after_s
-    strict = code in ("deadline_missed", "stale_exo")  # a stall alone can trip these
+    strict = code in ("late_tick", "stale_exo")  # a stall alone can trip these
     at = 0.3 if strict else 1.0
     for attempt in range(5 if strict else 3):
-        scenario = tolerant(loaded, 0 if code == "deadline_missed" else 5,
-                            strict_stale if code == "stale_exo" else 0.5)
+        scenario = tolerant(loaded, strict_stale if strict else 0.5)
         devices = open_devices(scenario)
         folder = out / f"s{attempt}"
         summary = run_session(scenario, folder, duration_s=3.0, quiet=True, devices=devices,
-                              injections=(Injection(kind, at),))
+                              injections=(Injection.parse(f"{kind}@{at}"),))
         faults = summary["rig"]["faults"]
         if faults and faults[0]["code"] == code and \
                 at <= faults[0]["time_s"] <= at + within_s + 0.011 and \
@@ -151,7 +152,7 @@ def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code
                                                        within_s)
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
     rig = summary["rig"]
-    assert rig["ended"] == f"safe state after {code}"
+    assert rig["ended"].startswith(f"safe state after {code}: ") and rig["outcome"] == "fault"
     fault = rig["faults"][0]
     assert fault["code"] == code
     assert at <= fault["time_s"] <= at + within_s + 0.011
@@ -169,12 +170,12 @@ def test_each_injected_fault_reaches_the_safe_state(loaded, tmp_path, kind, code
 
 
 def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
-    scenario = tolerant(loaded, 100)
+    scenario = tolerant(loaded)
     devices = open_devices(scenario)
     stim = devices.emulated["stimulator"]
     summary = run_session(scenario, tmp_path / "s", duration_s=4.0, quiet=True,
                           devices=devices, injections=(Injection("electrode", 1.5, channel=1),))
-    assert summary["rig"]["ended"] == "duration reached"
+    assert summary["rig"]["outcome"] == "completed"
     faults = summary["rig"]["faults"]
     assert [(f["code"], f["channel"]) for f in faults] == [("electrode_error", 1)]
     t0 = summary["rig"]["t0_monotonic_s"]
@@ -186,7 +187,7 @@ def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
 
 def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, tmp_path,
                                                                        monkeypatch):
-    scenario = tolerant(loaded, 100)
+    scenario = tolerant(loaded)
     devices = open_devices(scenario)
     stim, exo = devices.emulated["stimulator"], devices.emulated["exo"]
     import hapc_drake.rig.session as session
@@ -206,3 +207,44 @@ def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, 
     assert not stim.initialised  # Ll_stop arrived
     assert motor_stopped(exo)
     assert len(read_csv(tmp_path / "s" / "ticks.csv")) == 149  # flushed on the way out
+
+
+STALLS = [(5, True), (15, True), (25, False), (60, False)]  # ms, whether the session rides on
+
+
+@pytest.mark.parametrize(("stall_ms", "rides"), STALLS)
+def test_a_stall_rides_through_within_the_exo_link_budget_or_stops(loaded, tmp_path, stall_ms,
+                                                                    rides):
+    """The bundled rig_emulated (30 ms exo link, data age 30 ms) with the loop held up before a
+    tick at 1 s: 5 and 15 ms ride through (the tick after follows the one before by 15 and
+    25 ms), 25 and 60 ms stop the session before the late tick runs. No command ever goes out
+    from data older than 30 ms. A session stopped by one of this machine's own stalls (a
+    refusal not at the injected tick) is run again, at most three times."""
+    for attempt in range(3):
+        devices = open_devices(loaded)
+        folder = tmp_path / f"s{attempt}"
+        summary = run_session(loaded, folder, duration_s=2.0, quiet=True, devices=devices,
+                              injections=(Injection("stall", 1.0, stall_ms=stall_ms),))
+        rig = summary["rig"]
+        stops = [f["time_s"] for f in rig["faults"]]
+        if (rides and not stops) or (not rides and stops and 1.0 <= stops[0] <= 1.03):
+            break
+    ticks = read_csv(folder / "ticks.csv")
+    assert all(float(r["data_age_ms"]) <= 30.0 for r in ticks)
+    stall = [r for r in ticks if float(r["late_ms"]) > 1.0 and 1.0 <= float(r["time"]) <= 1.1]
+    if rides:
+        assert rig["outcome"] == "completed" and rig["lateness"]["refused"] is None
+        row = max(stall, key=lambda r: float(r["late_ms"]))  # the machine may add a small one
+        assert float(row["late_ms"]) == pytest.approx(stall_ms, abs=3.0)
+        assert int(row["skipped_before"]) == stall_ms // 10
+        assert rig["timing"]["late_ticks"] >= (stall_ms > 5)  # 5 ms: woken ~4.5 ms late
+    else:
+        assert rig["outcome"] == "fault" and not stall
+        fault = rig["faults"][0]
+        assert fault["code"] == "late_tick" and "Exo-H3 link allows 30 ms" in fault["message"]
+        assert fault["actions"] == ["no further pulses, Ll_stop sent", "exo motor-stopped"]
+        assert float(ticks[-1]["time"]) <= fault["time_s"]  # the late tick never ran
+        t0 = rig["t0_monotonic_s"]
+        stim = devices.emulated["stimulator"]
+        assert not [p for p in stim.pulses() if p.time_s - t0 > fault["time_s"] + 0.011]
+        assert motor_stopped(devices.emulated["exo"])

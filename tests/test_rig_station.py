@@ -16,7 +16,7 @@ from pydrake.systems.framework import PortDataType
 from hapc_drake.config.scenario import load_scenario
 from hapc_drake.ports import STATION_INPUTS, STATION_OUTPUTS
 from hapc_drake.rig.codecs.exo_h3_can import ControlType
-from hapc_drake.rig.drivers.timing import ACT_DELAY_S
+from hapc_drake.rig.drivers.timing import STEP_END_S
 from hapc_drake.rig.safety import ramp_factor
 from hapc_drake.rig.station import make_rig_station, open_devices, rig_devices
 from hapc_drake.station import make_station
@@ -85,7 +85,7 @@ class Rig:
 
     def ticks(self, count: int) -> None:
         for _ in range(count):
-            self.simulator.AdvanceTo(self.n * PERIOD + ACT_DELAY_S)
+            self.simulator.AdvanceTo(self.n * PERIOD + STEP_END_S)
             self.n += 1
             time.sleep(PERIOD)
 

@@ -1,8 +1,10 @@
 """`hapc replay DIR`: serve a results folder's animation.html on a local HTTP port and print
-its URL, until Ctrl-C."""
+its URL, until Ctrl-C; `hapc replay DIR --view`: play a rig session's ticks.csv through the
+operator's live view (hapc_drake.rig.view.replay) instead."""
 
 import argparse
 import functools
+from collections.abc import Callable
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -53,12 +55,25 @@ def animation_of(folder: Path) -> Path:
     return file
 
 
+# `hapc replay --view`'s player, set by the rig (hapc_drake.rig.command), which draws on this
+# module and not the other way round: (folder, speed=, port=) → exit code.
+VIEW_REPLAY: Callable[..., int] | None = None
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
-    """Serve the folder's animation.html until Ctrl-C."""
+    """Serve the folder's animation.html (or, with --view, its live view) until Ctrl-C."""
+    if args.view:
+        if VIEW_REPLAY is None:
+            raise UsageError("--view: the rig's live view is not available in this build")
+        return VIEW_REPLAY(args.folder, speed=args.speed, port=args.port)
+    if args.speed != 1.0:
+        raise UsageError("--speed: only with --view (animation.html has its own playback "
+                         "controls)")
     file = animation_of(args.folder)
     handler = functools.partial(AnimationHandler, file=file.resolve())
+    port = 0 if args.port is None else args.port
     try:
-        server = ThreadingHTTPServer((HOST, args.port), handler)
+        server = ThreadingHTTPServer((HOST, port), handler)
     except OSError as err:
         raise UsageError(f"--port {args.port}: cannot listen there ({err.strerror or err}); "
                          "choose another, or 0 for any free port") from None
@@ -75,11 +90,22 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def add_command(sub: argparse._SubParsersAction) -> None:
     """Declare `hapc replay` on the `hapc` parser."""
     replay = sub.add_parser(
-        "replay", help="serve a results folder's animation.html in the browser",
+        "replay", help="serve a results folder's animation.html (or a rig session's live "
+        "view, --view) in the browser",
         description="Serve DIR/animation.html (the run as a Meshcat recording, written by "
         "simulate, compare, sweep --keep-results, rig and report) on a local HTTP port and "
-        "print its URL; Ctrl-C stops. The file also opens offline, straight from disk.")
-    replay.add_argument("folder", type=Path, help="a results folder holding animation.html")
-    replay.add_argument("--port", type=number(0, 65535, integer=True), default=0,
-                        help="the port to listen on, on 127.0.0.1 (default 0: any free port)")
+        "print its URL; Ctrl-C stops. The file also opens offline, straight from disk. With "
+        "--view, play DIR/ticks.csv (a rig session's) through the operator's live view "
+        "instead, at real time × --speed: playback starts when the page opens and stops at "
+        "the last tick, which stays shown until Ctrl-C.")
+    replay.add_argument("folder", type=Path, help="a results folder holding animation.html "
+                        "(with --view: ticks.csv and scenario.yaml)")
+    replay.add_argument("--view", action="store_true",
+                        help="play ticks.csv through the rig's live view (a Bokeh page whose "
+                        "URL carries a session token)")
+    replay.add_argument("--speed", type=number(0.01, 100.0), default=1.0,
+                        help="with --view: the playback speed, × real time (default 1)")
+    replay.add_argument("--port", type=number(0, 65535, integer=True), default=None,
+                        help="the port to listen on, on 127.0.0.1 (0: any free port; default: "
+                        "any free port, with --view the first free one from 7100)")
     replay.set_defaults(run=cmd_replay)

@@ -186,12 +186,17 @@ class ExoConfig:
 class RigConfig:
     """The rig session: its devices, which of them `hapc rig` emulates by default (`exo`,
     `stimulator`; an emulated exoskeleton's legs are the simulated subject of this scenario),
-    and how many consecutive missed deadlines the watchdog tolerates (0: none)."""
+    and its lateness policy (hapc_drake.rig.lateness): a late tick rides through while the
+    devices stay inside their budgets; more than `late_ticks_allowed` late ticks within
+    `late_window_s` stop the session. `realtime`: run the loop under real-time scheduling, with
+    its memory locked and on a CPU of its own, where the OS allows (hapc_drake.rig.realtime)."""
 
     stimulator: StimulatorConfig = dc.field(default_factory=StimulatorConfig)
     exo: ExoConfig = dc.field(default_factory=ExoConfig)
     emulate: list[str] = dc.field(default_factory=list)
-    deadline_misses_allowed: int = ranged(0, 0, 100)
+    late_ticks_allowed: int = ranged(100, 0, 100000, "(late ticks per window)")
+    late_window_s: float = ranged(10.0, 0.1, 3600.0, "s")
+    realtime: bool = True
 
 
 @dc.dataclass

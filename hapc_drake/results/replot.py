@@ -4,6 +4,7 @@ drawn again from its data files (never the simulation) by the functions that dre
 its variants, a sweep with its kept cases — with a note for each figure that cannot be."""
 
 import csv
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -18,6 +19,8 @@ from hapc_drake.results.plots import (
     figure_comparison,
     run_figures,
 )
+from hapc_drake.results.session_figure import FIGURE as SESSION_FIGURE
+from hapc_drake.results.session_figure import draw_session_figure
 from hapc_drake.results.ticks import Ticks
 from hapc_drake.results.ticks_csv import TICKS, ticks_from_csv
 
@@ -62,7 +65,7 @@ def run_folder(folder: Path, where: Path) -> FolderFigures:
     """A run's or a rig session's figures, from ticks.csv (+ cycles.csv, summary.json) and
     its scenario.yaml read leniently."""
     header = _header(folder / TICKS)
-    kind = "rig session" if "lateness_ms" in header else "run"
+    kind = "rig session" if {"late_ms", "lateness_ms"} & set(header) else "run"
     labels, notes = folder_labels(folder, header)
     found = FolderFigures(folder, f"{kind} {labels.name} ({labels.variant})", where, notes=notes)
     try:
@@ -77,7 +80,28 @@ def run_folder(folder: Path, where: Path) -> FolderFigures:
     found.notes += notes
     found.draws = [((name,), _run_draw(draw, read.ticks, labels, name))
                    for name, draw in drawable]
+    if kind == "rig session":
+        found.draws += _session_draw(folder, list(labels.channels), found.notes)
     return found
+
+
+def _session_draw(folder: Path, channels: list[str], notes: list[str]) -> list:
+    """rig_session.png's draw, with the thresholds the session's summary.json recorded."""
+    summary, unread = read_mapping(folder / "summary.json", json.loads)
+    rig = summary.get("rig") if isinstance(summary.get("rig"), dict) else {}
+    try:
+        late_after = float(rig["timing"]["late_after_ms"])
+        allowed = float(rig["lateness"]["exo_link"]["limit_ms"]) - 1e3 / float(
+            rig["timing"]["rate_hz"])
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        notes.append(f"{SESSION_FIGURE} not drawn: {unread or 'summary.json'} lacks the "
+                     "session's lateness thresholds (rig.timing, rig.lateness)")
+        return []
+
+    def into(out: Path) -> list[Path]:
+        drawn = draw_session_figure(folder, channels, late_after, allowed, out)
+        return [drawn] if drawn is not None else []
+    return [((SESSION_FIGURE,), into)]
 
 
 def _comparison_rows_ok(table: list[dict]) -> bool:

@@ -5,6 +5,7 @@ import argparse
 import json
 from pathlib import Path
 
+from hapc_drake.animation import command as animation_command
 from hapc_drake.cli.common import (
     INCOMPLETE,
     CommandError,
@@ -23,20 +24,46 @@ from hapc_drake.rig.session import INJECTABLE, Injection
 EMULATE_CHOICES = ("both", "exo", "stimulator")
 
 
+def _replay_view(folder: Path, *, speed: float, port: int | None) -> int:
+    """`hapc replay DIR --view`: the session played through the live view."""
+    from hapc_drake.rig.view.replay import serve_replay
+
+    return serve_replay(folder, speed=speed, port=port)
+
+
+animation_command.VIEW_REPLAY = _replay_view
+
+
 def _emulated(args: argparse.Namespace, scenario_default: list[str]) -> set[str]:
     if args.emulate is None:
         return set(scenario_default)
     return {"exo", "stimulator"} if args.emulate == "both" else {args.emulate}
 
 
+EXIT_CODES = {"completed": 0, "operator_stop": 3, "fault": 4}
+"""`hapc rig`'s exit code by the session's outcome (2: bad input, before any device opens)."""
+
+
 def print_timing(summary: dict) -> None:
     """The real-time figures of a session, as the operator reads them."""
     rig = summary["rig"]
     t = rig["timing"]
-    print(f"ticks {t['ticks']} at {t['rate_hz']:g} Hz; latency p50 {t['latency_p50_ms']} ms, "
-          f"p99 {t['latency_p99_ms']} ms, max {t['latency_max_ms']} ms; jitter std "
-          f"{t['jitter_std_ms']} ms, max {t['jitter_max_ms']} ms")
-    print(f"missed deadlines: {t['missed_deadlines']}")
+    print(f"ticks {t['ticks']} at {t['rate_hz']:g} Hz: late ticks {t['late_ticks']} (slots "
+          f"skipped {t['skipped_ticks']}); lateness p99 {t['late_p99_ms']} ms, worst "
+          f"{t['late_max_ms']} ms; latency p50 {t['latency_p50_ms']} ms, p99 "
+          f"{t['latency_p99_ms']} ms, max {t['latency_max_ms']} ms")
+    late = rig.get("lateness")
+    if late:
+        window = late["late_window"]
+        print(f"budgets: Exo-H3 link worst {late['exo_link']['worst_ms']} of "
+              f"{late['exo_link']['limit_ms']} ms; RehaMove3 answers worst "
+              f"{late['stimulator_ack']['worst_ms']} of {late['stimulator_ack']['limit_ms']} "
+              f"ms; data age at a command worst {late['data_age']['worst_ms']} of "
+              f"{late['data_age']['limit_ms']} ms; late ticks in {window['window_s']:g} s at "
+              f"most {window['most_late_in_window']} of {window['late_ticks_allowed']} allowed")
+    if rig.get("realtime"):
+        rt = rig["realtime"]
+        print(f"real time: scheduling {rt['scheduling']}; memory {rt['memory']}; {rt['cpu']}")
     for f in rig["faults"]:
         where = "" if f["channel"] is None else f" (channel {f['channel']})"
         print(f"fault at {f['time_s']} s: {f['code']}{where}: {f['message']}; safe state in "
@@ -48,10 +75,37 @@ def print_timing(summary: dict) -> None:
     print(f"session ended: {rig['ended']}")
 
 
+CHECK_DURATION_S = 10.0  # `hapc rig check`'s default timing test
+SHOWN_CHARS = 80  # of a bad argument, in its error
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """`hapc rig check [SCENARIO]`: the timing test, the devices, the caps, a verdict."""
+    from hapc_drake.config.scenario import load_scenario, validate_rig
+    from hapc_drake.rig.check import run_check
+
+    loaded = load_scenario(args.check_scenario or "rig", args.subject)
+    validate_rig(loaded.scenario, loaded.scenario_file, loaded.subject)
+    emulate = _emulated(args, loaded.scenario.rig.emulate)
+    duration = args.duration or CHECK_DURATION_S
+    print(f"checking the rig for {loaded.scenario.name} ({loaded.scenario_file}), subject "
+          f"{loaded.subject.name}" + (f"; emulated: {', '.join(sorted(emulate))}" if emulate
+                                      else "") + f"; timing test {duration:g} s…", flush=True)
+    report = run_check(loaded, duration_s=duration, emulate=emulate,
+                       stimulator_port=args.stimulator_port, can_channel=args.can_channel)
+    print("\n".join(report.lines()))
+    return 0 if not report.problems else 1
+
+
 def cmd_rig(args: argparse.Namespace) -> int:
     """Check everything, open (or emulate) the devices, run the session, report."""
     from hapc_drake.config.scenario import load_scenario, validate_rig
 
+    if args.scenario == "check":
+        return cmd_check(args)
+    if args.check_scenario is not None:
+        raise UsageError(f"unexpected argument {args.check_scenario[:SHOWN_CHARS]!r} after the "
+                         "scenario (only `hapc rig check` takes a second one)")
     loaded = load_scenario(args.scenario, args.subject)
     validate_rig(loaded.scenario, loaded.scenario_file, loaded.subject)
     try:
@@ -80,14 +134,14 @@ def cmd_rig(args: argparse.Namespace) -> int:
                               stimulator_port=args.stimulator_port,
                               can_channel=args.can_channel, duration_s=args.duration,
                               injections=injections, quiet=args.quiet,
-                              animation=args.animation)
+                              animation=args.animation, view=args.view)
     except (TransportError, CanTransportError, RehaMove3Error) as err:
         release_out(out)  # a device that did not open wrote nothing: leave the folder empty
         raise CommandError(f"the rig's devices: {err}") from None
     mark_complete(out)  # summary and figures written: the session folder is whole
     print_timing(summary)
     print(f"session: {out.resolve()}")
-    return 0
+    return EXIT_CODES[summary["rig"]["outcome"]]
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -126,8 +180,16 @@ def add_command(sub: argparse._SubParsersAction) -> None:
         description="Run the scenario's controller on the rig at the controller rate against "
         "the wall clock, with the watchdog and safety limits, and record the session "
         "(ticks.csv, cycles.csv flushed every second; summary.json, figures at the end). "
-        "Ctrl-C or SIGTERM stops cleanly: Ll_stop first, then the exoskeleton motor-stopped.")
-    rig.add_argument("scenario", help="bundled scenario (rig, rig_emulated) or a YAML path")
+        "Ctrl-C, SIGTERM or the live view's Stop button stops cleanly: Ll_stop first, then the "
+        "exoskeleton motor-stopped. Exit code 0: completed; 3: operator stop; 4: a fault put "
+        "the rig in its safe state; 2: bad input (before any device opens).")
+    rig.add_argument("scenario", help="bundled scenario (rig, rig_emulated) or a YAML path; "
+                     "`check` runs the pre-session check instead (hapc rig check [SCENARIO]: "
+                     "a timing test of this machine at the scenario's rate, the devices found "
+                     "and answering, the safety caps in words, a verdict; exit code 1 when not "
+                     "ready; a scenario file named check: give it as ./check)")
+    rig.add_argument("check_scenario", nargs="?", default=None, metavar="SCENARIO",
+                     help="with `check`: the scenario to check for (default: rig)")
     rig.add_argument("--emulate", nargs="?", const="both", choices=EMULATE_CHOICES,
                      default=None, help="emulate both devices (no value), or only `exo` or "
                      "`stimulator` (default: the scenario's rig.emulate)")
@@ -137,10 +199,13 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                      help="the Exo-H3's CAN channel (default: rig.exo.channel)")
     rig.add_argument("--duration", type=number(0.1, 24 * 3600.0, "s"), default=None,
                      help="stop after this many seconds (default: the scenario's duration_s, "
-                     "else until Ctrl-C)")
+                     f"else until Ctrl-C); with `check`, the timing test's (default "
+                     f"{CHECK_DURATION_S:g} s)")
     rig.add_argument("--inject", action="append", default=[], metavar="KIND@S",
                      help="inject a fault into an emulated device at S seconds (repeatable): "
                      + "; ".join(f"{k}: {v[1]}" for k, v in INJECTABLE.items()))
+    rig.add_argument("--no-view", dest="view", action="store_false",
+                     help="do not serve the operator's live view on localhost")
     results_folder_arguments(rig, "results/<scenario>-rig-<date-time>")
     subject_argument(rig)
     rig.set_defaults(run=cmd_rig)

@@ -14,6 +14,7 @@ import numpy as np
 
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.ports import JOINT_NAMES, LEGS
+from hapc_drake.results.session_figure import draw_session_figure
 from hapc_drake.results.tables import (
     Ticks,
     cycle_header,
@@ -24,6 +25,7 @@ from hapc_drake.results.tables import (
 )
 from hapc_drake.results.ticks_csv import controller_columns, ticks_from_csv
 from hapc_drake.rig.recorder import IncrementalCsv
+from hapc_drake.rig.runner import LATE_AFTER_S
 
 # The controller's outputs and the station's a tick row is made of.
 CONTROLLER_SIGNALS = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
@@ -36,7 +38,7 @@ REPORT_FIELDS = ("time", "q", "err", "exo_torque", "pulse_width", "activation", 
 
 def rig_columns(channels: list[str]) -> list[str]:
     """The columns a session adds after those of `hapc simulate`'s ticks.csv."""
-    return (["tick", "lateness_ms", "latency_ms", "missed"]
+    return (["tick", "late_ms", "skipped_before", "latency_ms", "data_age_ms"]
             + [f"exo_torque_sent_{j}" for j in JOINT_NAMES]
             + [f"exo_torque_measured_{j}" for j in JOINT_NAMES]
             + [f"pw_delivered_{m}" for m in channels]
@@ -60,8 +62,10 @@ class SessionRecorder:
         self._pending: list[tuple[int, int, float]] = []  # (leg, cycle, t_start): row next tick
         self.rows = 0
 
-    def append(self, time_s: float, signals: dict[str, np.ndarray], timing, fault) -> None:
-        """One tick: the logged ports' values (1-D each), the runner's timing, the fault."""
+    def append(self, time_s: float, signals: dict[str, np.ndarray], timing, fault,
+               data_age_s: float) -> None:
+        """One tick: the logged ports' values (1-D each), the runner's timing, the fault and
+        the age (s) of the exo data behind the torque set-points this tick sent."""
         rows = {name: np.asarray(v, dtype=float)[None, :] for name, v in signals.items()}
         t = ticks_from_signals(np.array([time_s]), rows, self._k)
         header, columns = tick_table(t, self._channels)
@@ -69,7 +73,8 @@ class SessionRecorder:
             self._ticks_csv = IncrementalCsv(self._out / "ticks.csv",
                                              header + rig_columns(self._channels))
         values = [c[0].item() if isinstance(c[0], np.generic) else c[0] for c in columns]
-        values += [timing.n, 1e3 * timing.lateness_s, 1e3 * timing.latency_s, int(timing.missed)]
+        values += [timing.n, 1e3 * timing.late_s, timing.skipped_before, 1e3 * timing.latency_s,
+                   1e3 * data_age_s]
         values += list(signals["rig.exo_torque_sent"]) + list(signals["exo.torque_measured"])
         values += list(signals["fes.delivered"])
         values += (list(t.stiffness[0]) + list(t.rms_exo[0]) + list(t.rms_fes[0])
@@ -142,6 +147,9 @@ def write_session_report(folder: Path, loaded: LoadedScenario, rig_summary: dict
         _, notes = draw_run_figures(folder, t, run_labels(loaded), read.missing)
         for note in notes:
             print(f"hapc: note: {folder}: {note}", file=sys.stderr)
+        s = loaded.scenario
+        draw_session_figure(folder, channels, 1e3 * LATE_AFTER_S, round(
+            1e3 * (s.rig.exo.stale_after_s - 1.0 / s.controller.rate_hz), 3))
         write_opensim_files(folder, t, loaded)  # the joints the exo measured, as a motion
         if animation:  # the session in the browser, as every results folder
             from hapc_drake.animation.recording import write_animation

@@ -1,8 +1,8 @@
 """Real-time runner: hold a fixed tick period against the wall clock, and shut down cleanly.
 
 `run_realtime` calls a step function on an absolute schedule (tick n due at t0 + n·period, so
-no drift accumulates), measures each tick's start lateness and latency, and counts missed
-deadlines. `stop_on_signals` turns SIGINT/SIGTERM into a stop flag so a Ctrl-C never raises
+no drift accumulates), skips the slots a stall held it past, and measures each tick's lateness
+and latency. `stop_on_signals` turns SIGINT/SIGTERM into a stop flag so a Ctrl-C never raises
 inside a device write, and `shutdown_guard` runs the devices' stop callbacks on every exit path.
 Plain Python, no Drake; the clock and sleep are injectable so tests can run on a fake clock.
 """
@@ -30,32 +30,46 @@ DEFAULT_SPIN_S = 0.0005
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 """Signals `stop_on_signals` turns into a graceful stop."""
 
-_TICK_FIELDS = ("due_s", "start_s", "end_s")
+LATE_AFTER_S = 0.005
+"""A tick is late when its work starts more than this after it was due (half the 100 Hz period:
+its data then lie nearer the next slot than its own), or when slots before it were skipped."""
+
+_TICK_FIELDS = ("due_s", "start_s", "end_s", "late_s", "gap_s")
 
 
 @dataclass(frozen=True)
-class TickTiming:
-    """Timing of one executed tick (clock seconds): for `on_tick_end` and the recorder.
+class TickStart:
+    """A tick about to run (clock seconds): what the lateness policy judges before any device
+    hears from it.
 
-    `n` is the schedule slot (it jumps over skipped slots); `skipped` is how many slots after
-    this one were skipped because this tick overran.
+    `n` is the schedule slot it runs; `skipped_before` the slots given up just before it (their
+    due time passed while the loop was held up: they are never run, so no burst of late
+    commands follows a stall); `late_s` how long after the first of those slots was due the work
+    starts; `gap_s` the time since the previous tick started (0 for the first).
     """
 
     n: int
     due_s: float
     start_s: float
-    end_s: float
-    missed: bool
-    skipped: int
+    late_s: float
+    gap_s: float
+    skipped_before: int
 
     @property
-    def lateness_s(self) -> float:
-        """Start lateness: how long after its due time the step started."""
-        return self.start_s - self.due_s
+    def late(self) -> bool:
+        """Whether this tick counts as late (see LATE_AFTER_S)."""
+        return self.skipped_before > 0 or self.late_s > LATE_AFTER_S
+
+
+@dataclass(frozen=True)
+class TickTiming(TickStart):
+    """Timing of one executed tick: its start, and when its step ended."""
+
+    end_s: float = math.nan
 
     @property
     def latency_s(self) -> float:
-        """Latency: step end − due time (what the devices see)."""
+        """Latency: step end − the due time of its slot (what the devices see)."""
         return self.end_s - self.due_s
 
 
@@ -68,9 +82,9 @@ def _percentile(values: np.ndarray, q: float) -> float:
 class RunStats:
     """Per-tick timing rows (compact columns) and their summary; fills up during a run.
 
-    Rows are stored as float/int arrays (≈ 40 B per tick, ≈ 14 MB per hour at 100 Hz) rather
-    than objects. `missed_deadlines` = `overruns` (ticks whose step ended after the next tick's
-    due time) + `skipped_ticks` (slots never run because of an overrun).
+    Rows are stored as float/int arrays (≈ 56 B per tick, ≈ 20 MB per hour at 100 Hz) rather
+    than objects. One vocabulary: a *late tick* ran late (TickStart.late); a *skipped tick* is
+    a slot that never ran because the loop was held up past it.
     """
 
     period_s: float = DEFAULT_PERIOD_S
@@ -78,36 +92,37 @@ class RunStats:
     due_s: array = field(default_factory=lambda: array("d"))
     start_s: array = field(default_factory=lambda: array("d"))
     end_s: array = field(default_factory=lambda: array("d"))
-    missed: array = field(default_factory=lambda: array("b"))
-    skipped: array = field(default_factory=lambda: array("q"))
+    late_s: array = field(default_factory=lambda: array("d"))
+    gap_s: array = field(default_factory=lambda: array("d"))
+    skipped_before: array = field(default_factory=lambda: array("q"))
+    late_ticks: int = 0  # executed ticks that ran late (TickStart.late), counted as they come
+    skipped_ticks: int = 0  # slots never run because the loop was held up past them
 
     def add(self, t: TickTiming) -> None:
         """Append one tick's timing."""
         self.n.append(t.n)
-        self.due_s.append(t.due_s)
-        self.start_s.append(t.start_s)
-        self.end_s.append(t.end_s)
-        self.missed.append(1 if t.missed else 0)
-        self.skipped.append(t.skipped)
+        for name in _TICK_FIELDS:
+            getattr(self, name).append(getattr(t, name))
+        self.skipped_before.append(t.skipped_before)
+        self.late_ticks += t.late
+        self.skipped_ticks += t.skipped_before
 
     def row(self, i: int) -> TickTiming:
         """The i-th executed tick."""
-        return TickTiming(self.n[i], self.due_s[i], self.start_s[i], self.end_s[i],
-                          bool(self.missed[i]), self.skipped[i])
+        return TickTiming(self.n[i], self.due_s[i], self.start_s[i], self.late_s[i],
+                          self.gap_s[i], self.skipped_before[i], self.end_s[i])
 
     def rows(self) -> Iterator[TickTiming]:
         """Every executed tick in order."""
         return (self.row(i) for i in range(len(self.n)))
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The rows as NumPy columns (copies), including lateness and latency, for tables."""
+        """The rows as NumPy columns (copies), with the latency, for tables."""
         cols = {"n": np.array(self.n, dtype=np.int64)}
         for name in _TICK_FIELDS:
             cols[name] = np.array(getattr(self, name), dtype=float)
-        cols["lateness_s"] = cols["start_s"] - cols["due_s"]
         cols["latency_s"] = cols["end_s"] - cols["due_s"]
-        cols["missed"] = np.array(self.missed, dtype=bool)
-        cols["skipped"] = np.array(self.skipped, dtype=np.int64)
+        cols["skipped_before"] = np.array(self.skipped_before, dtype=np.int64)
         return cols
 
     @property
@@ -115,28 +130,13 @@ class RunStats:
         """Executed ticks."""
         return len(self.n)
 
-    @property
-    def overruns(self) -> int:
-        """Ticks whose step ended after the next tick's due time."""
-        return int(sum(self.missed))
-
-    @property
-    def skipped_ticks(self) -> int:
-        """Schedule slots skipped (never run) after overruns."""
-        return int(sum(self.skipped))
-
-    @property
-    def missed_deadlines(self) -> int:
-        """Overruns plus skipped slots: every slot whose output did not go out on time."""
-        return self.overruns + self.skipped_ticks
-
     def _latencies(self) -> np.ndarray:
         """Latency per executed tick (s)."""
         return np.array(self.end_s, dtype=float) - np.array(self.due_s, dtype=float)
 
-    def _lateness(self) -> np.ndarray:
-        """Start lateness per executed tick (s)."""
-        return np.array(self.start_s, dtype=float) - np.array(self.due_s, dtype=float)
+    def _late(self) -> np.ndarray:
+        """Lateness per executed tick (s)."""
+        return np.array(self.late_s, dtype=float)
 
     @property
     def latency_p50_s(self) -> float:
@@ -155,30 +155,35 @@ class RunStats:
         return float(lat.max()) if lat.size else math.nan
 
     @property
-    def jitter_std_s(self) -> float:
-        """Jitter: population standard deviation of the start lateness (s)."""
-        late = self._lateness()
-        return float(late.std()) if late.size else math.nan
+    def late_p99_s(self) -> float:
+        """99th-percentile lateness (s)."""
+        return _percentile(self._late(), 99.0)
 
     @property
-    def jitter_max_s(self) -> float:
-        """Largest start lateness (s)."""
-        late = self._lateness()
+    def late_max_s(self) -> float:
+        """Worst lateness (s)."""
+        late = self._late()
         return float(late.max()) if late.size else math.nan
+
+    @property
+    def jitter_std_s(self) -> float:
+        """Jitter: population standard deviation of the lateness (s)."""
+        late = self._late()
+        return float(late.std()) if late.size else math.nan
 
     def summary(self) -> dict[str, float | int]:
         """The summary numbers, JSON-ready."""
         return {
             "period_s": self.period_s,
             "ticks": self.ticks,
+            "late_ticks": self.late_ticks,
+            "skipped_ticks": self.skipped_ticks,
+            "late_p99_s": self.late_p99_s,
+            "late_max_s": self.late_max_s,
             "latency_p50_s": self.latency_p50_s,
             "latency_p99_s": self.latency_p99_s,
             "latency_max_s": self.latency_max_s,
             "jitter_std_s": self.jitter_std_s,
-            "jitter_max_s": self.jitter_max_s,
-            "missed_deadlines": self.missed_deadlines,
-            "overruns": self.overruns,
-            "skipped_ticks": self.skipped_ticks,
         }
 
 
@@ -206,13 +211,13 @@ def sleep_until(
         pass
 
 
-def next_slot(n: int, end_s: float, t0_s: float, period_s: float) -> int:
-    """Index of the next slot to run after tick `n` ended at `end_s`: n + 1, or after an overrun
-    the first slot still in the future (no catch-up burst)."""
-    if end_s <= t0_s + (n + 1) * period_s:
-        return n + 1
-    m = max(n + 2, math.floor((end_s - t0_s) / period_s) + 1)
-    while t0_s + m * period_s <= end_s:  # guard the floor against rounding
+def latest_due_slot(n: int, now_s: float, t0_s: float, period_s: float) -> int:
+    """The slot to run when slot `n` is due and the clock reads `now_s`: `n`, or, when the loop
+    was held up past later slots' due times, the latest of them (those before it are skipped)."""
+    m = max(n, math.floor((now_s - t0_s) / period_s))
+    while m > n and t0_s + m * period_s > now_s:  # guard the floor against rounding
+        m -= 1
+    while t0_s + (m + 1) * period_s <= now_s:
         m += 1
     return m
 
@@ -235,40 +240,47 @@ def run_realtime(
     *,
     spin_s: float = DEFAULT_SPIN_S,
     stats: RunStats | None = None,
+    admit: Callable[[TickStart], bool] | None = None,
 ) -> RunStats:
     """Call `step(n, t_start)` every `period_s` on an absolute schedule and return its timing.
 
     Tick n is due at t0 + n·period (t0 = clock() at the call); `t_start` is the clock reading
-    when the step starts. A deadline is missed when a step ends after the next tick's due time;
-    the runner then skips to the first future slot (no burst of late ticks), counting the
-    skipped slots as missed. `should_stop` is polled before each step (after the wait) and after
-    it, so a stop takes effect at the end of the current tick. `duration_s` bounds the run to
-    the slots due before t0 + duration (None = until stopped). Pass `stats` to accumulate into
-    an existing `RunStats`, which then holds the rows even if `step` raises (the exception
-    propagates; pair with `shutdown_guard`).
+    when the step starts. When the loop wakes up after later slots were due (a stall, or a step
+    that overran), it runs the latest due slot and skips the ones before it: skipped slots never
+    run, so a stall is never followed by a burst of late commands. `admit` sees each tick before
+    it runs and ends the run by returning False (the lateness policy). `should_stop` is polled
+    before each step (after the wait) and after it, so a stop takes effect at the end of the
+    current tick. `duration_s` bounds the run to the slots due before t0 + duration (None =
+    until stopped). Pass `stats` to accumulate into an existing `RunStats`, which then holds the
+    rows even if `step` raises (the exception propagates; pair with `shutdown_guard`).
     """
     if not (math.isfinite(period_s) and period_s > 0.0):
         raise ValueError(f"period_s must be a positive duration, got {period_s}")
     stats = stats if stats is not None else RunStats(period_s=period_s)
     max_slots = _max_slots(duration_s, period_s)
     t0 = clock()
-    n = 0
+    n, previous_start = 0, None
     while (max_slots is None or n < max_slots) and not should_stop():
-        due = t0 + n * period_s
-        sleep_until(due, clock, sleep, spin_s)
+        first_due = t0 + n * period_s
+        sleep_until(first_due, clock, sleep, spin_s)
         if should_stop():
             break
         start = clock()
-        step(n, start)
-        end = clock()
-        m = next_slot(n, end, t0, period_s)
-        # Slots beyond the run's end are not "skipped": they were never going to run.
-        m_counted = m if max_slots is None else min(m, max_slots)
-        timing = TickTiming(n, due, start, end, m > n + 1, max(0, m_counted - n - 1))
+        m = latest_due_slot(n, start, t0, period_s)
+        if max_slots is not None and m >= max_slots:
+            break  # held up past the run's end: nothing left to run
+        due = t0 + m * period_s
+        gap = 0.0 if previous_start is None else start - previous_start
+        tick = TickStart(m, due, start, start - first_due, gap, m - n)
+        if admit is not None and not admit(tick):
+            break
+        step(m, start)
+        timing = TickTiming(tick.n, tick.due_s, tick.start_s, tick.late_s, tick.gap_s,
+                            tick.skipped_before, clock())
         stats.add(timing)
         if on_tick_end is not None:
             on_tick_end(timing)
-        n = m
+        n, previous_start = m + 1, start
     return stats
 
 

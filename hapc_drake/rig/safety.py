@@ -39,7 +39,7 @@ EXO_STALE_AFTER_S = 0.030
 
 FAULT_NONE = "none"
 STALE_EXO = "stale_exo"
-DEADLINE_MISSED = "deadline_missed"
+LATE_TICK = "late_tick"
 TRANSPORT_ERROR = "transport_error"
 NON_FINITE = "non_finite"
 OPERATOR_STOP = "operator_stop"
@@ -48,7 +48,7 @@ LIMIT_HIT = "limit_hit"
 FAULT_CODES = (
     FAULT_NONE,
     STALE_EXO,
-    DEADLINE_MISSED,
+    LATE_TICK,
     TRANSPORT_ERROR,
     NON_FINITE,
     OPERATOR_STOP,
@@ -206,30 +206,25 @@ def first_non_finite(signals: Mapping[str, np.ndarray]) -> tuple[str, int] | Non
 
 
 class Watchdog:
-    """Latching per-tick check of staleness, deadlines, transport, NaNs and the operator stop.
+    """Latching per-tick check of staleness, transport, NaNs and the operator stop.
 
     `check` is fed once per tick and returns the latched fault (the first one, with its time)
     or None while healthy; once tripped it keeps returning that fault until `reset`. When several
     faults appear in the same tick the most root-cause one is kept, in this order: operator stop,
-    transport error, electrode error, stale exo, non-finite, deadline missed; the others are
-    named in the message.
+    transport error, electrode error, stale exo, non-finite; the others are named in the
+    message. A tick too late for the devices' budgets is the lateness policy's to judge
+    (hapc_drake.rig.lateness); it trips `late_tick` through `trip`.
     """
 
     def __init__(
         self,
         stale_after_s: float = EXO_STALE_AFTER_S,
-        deadline_misses_allowed: int = 0,
     ) -> None:
-        """`stale_after_s`: max exo reading age (age > it trips; exactly it does not).
-        `deadline_misses_allowed`: consecutive misses tolerated (0 = trip on the first)."""
+        """`stale_after_s`: max exo reading age (age > it trips; exactly it does not)."""
         if not (math.isfinite(stale_after_s) and stale_after_s > 0.0):
             raise ValueError(f"stale_after_s must be a positive duration (s), got {stale_after_s}")
-        if deadline_misses_allowed < 0:
-            raise ValueError(f"deadline_misses_allowed must be ≥ 0, got {deadline_misses_allowed}")
         self.stale_after_s = float(stale_after_s)
-        self.deadline_misses_allowed = int(deadline_misses_allowed)
         self._fault: StationFault | None = None
-        self._consecutive_misses = 0
         self._first_check_s: float | None = None
         self._stop_request: tuple[str, float | None] | None = None
 
@@ -262,7 +257,6 @@ class Watchdog:
     def reset(self) -> None:
         """Clear the latch (operator acknowledged); staleness counts afresh from the next check."""
         self._fault = None
-        self._consecutive_misses = 0
         self._first_check_s = None
         self._stop_request = None
 
@@ -270,7 +264,6 @@ class Watchdog:
         self,
         now_s: float,
         last_exo_reading_time_s: float | None,
-        deadline_missed: bool,
         transport_error: str | None,
         signals: Mapping[str, np.ndarray],
         *,
@@ -285,7 +278,6 @@ class Watchdog:
         """
         if self._first_check_s is None:
             self._first_check_s = now_s
-        self._consecutive_misses = self._consecutive_misses + 1 if deadline_missed else 0
         if self._fault is not None:
             return self._fault
         found = self._detect(
@@ -323,9 +315,6 @@ class Watchdog:
         if bad is not None:
             found.append((NON_FINITE, f"non-finite value in signal {bad[0]!r} at index {bad[1]}",
                           bad[1]))
-        if self._consecutive_misses > self.deadline_misses_allowed:
-            found.append((DEADLINE_MISSED,
-                          f"{self._consecutive_misses} consecutive deadline(s) missed", None))
         return found
 
     def _stale_message(self, now_s: float, last_exo_s: float | None) -> str | None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from hapc_drake.agents.gait_fsm import GAIT
@@ -23,7 +23,9 @@ from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import connect_station, make_controller
 from hapc_drake.ports import N_JOINTS
 from hapc_drake.results.tables import write_inputs
-from hapc_drake.rig.drivers.timing import ACT_DELAY_S
+from hapc_drake.rig.drivers.timing import STEP_END_S
+from hapc_drake.rig.lateness import Budgets, LatenessPolicy
+from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.recording import (
     CONTROLLER_SIGNALS,
     STATION_SIGNALS,
@@ -31,15 +33,19 @@ from hapc_drake.rig.recording import (
     write_session_report,
 )
 from hapc_drake.rig.runner import (
+    LATE_AFTER_S,
     RunStats,
+    TickStart,
     TickTiming,
     run_realtime,
     shutdown_guard,
     stop_on_signals,
 )
+from hapc_drake.rig.safety import LATE_TICK
 from hapc_drake.rig.station import RigDevices, make_rig_station, open_devices
 
 STATUS_EVERY_S = 0.5       # the status line, redrawn on a terminal
+FULL_COLLECTIONS_HELD = 2**31 - 1  # gc's third threshold during the loop: no full collection
 LOG_STATUS_EVERY_S = 5.0   # a plain status line when stderr is not a terminal (a log)
 
 # Faults a user (or a test) can inject into emulated devices: name → (device, what it does).
@@ -50,7 +56,7 @@ INJECTABLE = {
     "exo-silence": ("exo", "the exoskeleton stops sending status"),
     "exo-late": ("exo", "the last frame of each status cycle comes 40 ms late"),
     "exo-corrupt": ("exo", "a malformed status frame"),
-    "slow-tick": (None, "one tick takes 25 ms (a missed deadline)"),
+    "stall": (None, "the loop is held up MS ms before a tick, as by a busy machine (stall:MS@S)"),
 }
 
 
@@ -60,31 +66,48 @@ class Injection:
 
     kind: str
     at_s: float
-    channel: int = 0
+    channel: int = 0  # electrode: the scenario channel
+    stall_ms: float = 0.0  # stall: how long the loop is held up
 
     @classmethod
     def parse(cls, text: str) -> Injection:
-        """`KIND@SECONDS` or `electrode:CHANNEL@SECONDS`; ValueError naming what is allowed."""
+        """`KIND@SECONDS`, `electrode:CHANNEL@SECONDS` or `stall:MS@SECONDS`; ValueError naming
+        what is allowed."""
         what, sep, when = text.partition("@")
-        kind, _, channel = what.partition(":")
+        kind, _, arg = what.partition(":")
         allowed = ", ".join(f"{k}@S" for k in INJECTABLE)
-        try:
-            at = float(when)
-        except ValueError:
-            at = math.nan
+        at = _number(when)
+        stall = _number(arg) if kind == "stall" else math.nan
         if not sep or kind not in INJECTABLE or not math.isfinite(at) or at < 0 or (
-                channel and (kind != "electrode" or not channel.isdigit())):
-            raise ValueError(f"--inject {text}: must be KIND@SECONDS with KIND one of "
-                             f"{allowed} (electrode:N@S for channel N) and SECONDS >= 0")
-        return cls(kind, at, int(channel) if channel else 0)
+                arg and kind not in ("electrode", "stall")) or (
+                kind == "electrode" and arg and not arg.isdigit()) or (
+                kind == "stall" and not 0 < stall <= MAX_STALL_MS):
+            raise ValueError(f"--inject {text[:SHOWN_CHARS]}: must be KIND@SECONDS with KIND "
+                             f"one of {allowed} (electrode:N@S for channel N, stall:MS@S with "
+                             f"0 < MS <= {MAX_STALL_MS:g}) and SECONDS >= 0")
+        return cls(kind, at, int(arg) if kind == "electrode" and arg else 0,
+                   stall if kind == "stall" else 0.0)
 
 
-def apply_injection(injection: Injection, devices: RigDevices) -> Callable[[], None] | None:
-    """Inject a fault into an emulated device now; returns a step hook for `slow-tick`."""
+MAX_STALL_MS = 5000.0
+SHOWN_CHARS = 80  # of a bad --inject value, in its error
+
+
+def _number(text: str) -> float:
+    """`text` as a float, NaN if it is not one."""
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def apply_injection(injection: Injection, devices: RigDevices, loop: HeldLoop) -> None:
+    """Inject a fault into an emulated device (or hold up the loop, `stall`) now."""
     stim, exo = devices.emulated.get("stimulator"), devices.emulated.get("exo")
     kind = injection.kind
-    if kind == "slow-tick":
-        return lambda: time.sleep(0.025)
+    if kind == "stall":
+        loop.hold(injection.stall_ms / 1e3)
+        return
     device = INJECTABLE[kind][0]
     if devices.emulated.get(device) is None:
         raise ValueError(f"--inject {kind}: needs an emulated {device} (--emulate {device})")
@@ -97,7 +120,23 @@ def apply_injection(injection: Injection, devices: RigDevices) -> Callable[[], N
         "exo-corrupt": lambda: exo.corrupt_next_frames(1),
     }
     actions[kind]()
-    return None
+
+
+class HeldLoop:
+    """The runner's sleep, which an injected stall holds up: the next wait overshoots by it, as
+    when a busy machine wakes the loop late."""
+
+    def __init__(self) -> None:
+        self._extra_s = 0.0
+
+    def hold(self, seconds: float) -> None:
+        """Hold up the loop's next wake-up by `seconds`."""
+        self._extra_s += seconds
+
+    def sleep(self, seconds: float) -> None:
+        """time.sleep, plus any stall pending."""
+        extra, self._extra_s = self._extra_s, 0.0
+        time.sleep(seconds + extra)
 
 
 def assemble_rig(loaded: LoadedScenario, devices: RigDevices):
@@ -124,21 +163,58 @@ def warm_up(loaded: LoadedScenario) -> None:
 
 
 def _status(t: float, signals: dict, stats: RunStats, fault) -> str:
-    """The live status: session time, cycles, tracking error, missed deadlines, fault."""
+    """The live status: session time, cycles, tracking error, late ticks, fault."""
     err = np.rad2deg(np.sqrt(np.mean(signals["tracking"][TRACKING.err] ** 2)))
     cycles = signals["gait"][GAIT.cycle]
     return (f"  t {t:6.1f} s | cycles R {int(cycles[0])} L {int(cycles[1])} | error "
-            f"{err:4.1f}° | missed deadlines {stats.missed_deadlines} | fault {fault.code}")
+            f"{err:4.1f}° | late ticks {stats.late_ticks} (skipped {stats.skipped_ticks}) | "
+            f"fault {fault.code}")
+
+
+OUTCOMES = ("completed", "operator_stop", "fault")
+"""How a session ends (summary.json's rig.outcome; `hapc rig`'s exit codes 0, 3, 4)."""
+
+
+def _announce(fault, tty: bool) -> None:
+    """Say a latched fault on stderr the moment it latches (the status line is cut first)."""
+    lead = "\r\033[K" if tty else ""
+    what = "stopping" if fault.code == "operator_stop" else "FAULT"
+    where = "" if fault.channel is None else f" (channel {fault.channel})"
+    sys.stderr.write(f"{lead}{what} at {fault.time_s:.2f} s: {fault.code}{where}: "
+                     f"{fault.message}; devices in their safe state\n")
+    sys.stderr.flush()
+
+
+def _health(devices: RigDevices, exo_age_s: float | None) -> dict[str, str]:
+    """Each device's health in a few words, for the live view."""
+    def kind(device: str) -> str:
+        return "emulated, " if device in devices.emulated else ""
+
+    safe = devices.supervisor.tripped
+    age = "no status yet" if exo_age_s is None else f"status {1e3 * exo_age_s:.0f} ms ago"
+    return {"Exo-H3": kind("exo") + ("motor-stopped" if safe else age),
+            "RehaMove3": kind("stimulator") + ("Ll_stop sent" if safe else "pulsing")}
+
+
+def _budgets(loaded: LoadedScenario, devices: RigDevices) -> Budgets:
+    """The lateness policy's budgets for this scenario and these devices."""
+    rig = loaded.scenario.rig
+    return Budgets(exo_link_s=rig.exo.stale_after_s,
+                   stimulator_ack_s=devices.stimulator.ack_timeout_s,
+                   data_age_s=rig.exo.stale_after_s, late_ticks_allowed=rig.late_ticks_allowed,
+                   window_s=rig.late_window_s)
 
 
 def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None = None,
                 stimulator_port: str | None = None, can_channel: str | None = None,
                 duration_s: float | None = None, injections: tuple[Injection, ...] = (),
                 quiet: bool = False, say: Callable[[str], None] = print,
-                devices: RigDevices | None = None, animation: bool = True) -> dict:
+                devices: RigDevices | None = None, animation: bool = True,
+                view: bool = False) -> dict:
     """Run one session into `out` (new or empty) and return its summary (and animation.html
-    unless not `animation`). The session owns `devices` (default: opened here from the
-    scenario and the arguments) and shuts them down."""
+    unless not `animation`; the operator's live view in the browser with `view`). The session
+    owns `devices` (default: opened here from the scenario and the arguments) and shuts them
+    down."""
     s = loaded.scenario
     period = 1.0 / s.controller.rate_hz
     if devices is None:
@@ -146,12 +222,18 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                                      else ""))
         devices = open_devices(loaded, emulate, stimulator_port, can_channel)
     supervisor = devices.supervisor
+    tty = sys.stderr.isatty()
+    supervisor.on_fault = lambda fault: _announce(fault, tty)
+    policy = LatenessPolicy(_budgets(loaded, devices))
     stats = RunStats(period_s=period)
     recorder: SessionRecorder | None = None
-    ended, hooks = "duration reached", []
+    ended, outcome = "completed (duration reached)", "completed"
     pending = sorted(injections, key=lambda i: i.at_s)
+    loop = HeldLoop()
+    realtime = None
+    live = None
+    thresholds = None  # the collector's, restored after the loop
     # On a terminal one line redrawn with \r; in a log (CI, a pipe) a plain line now and then.
-    tty = sys.stderr.isatty()
     status_every = STATUS_EVERY_S if tty else LOG_STATUS_EVERY_S
     with stop_on_signals() as stop, shutdown_guard(devices.shutdown_steps()) as shutdown:
         try:
@@ -162,12 +244,26 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             exo = station.GetSubsystemByName("exo_h3")
             simulator = Simulator(diagram)
             context = simulator.get_mutable_context()
+            if view:
+                from hapc_drake.rig.live_view import LiveView
+
+                live = LiveView(loaded, devices=_health(devices, None))
+                live.on_stop(stop.set)
+                live.start()
+                say(f"live view: {live.url}")
+                sys.stdout.flush()
             # Everything built so far lives for the session: take it out of the collector's
             # view, so a full collection (35 ms with Drake, numba and matplotlib loaded, seen
             # at 18 s into a session) cannot stall a tick. Before the first exo reading: the
             # collection itself takes that long.
             gc.collect()
             gc.freeze()
+            # ... and hold off full collections while the loop runs: the objects made since
+            # (the emulators' history, the recorder's) grow, and a full pass over them took
+            # 40–55 ms about 340 s into a session (measured: 45 ms at 342.8 s). The young
+            # generations are still collected.
+            thresholds = gc.get_threshold()
+            gc.set_threshold(thresholds[0], thresholds[1], FULL_COLLECTIONS_HELD)
             simulator.Initialize()  # waits for the exoskeleton's first status cycle
             controller_context = controller.GetMyContextFromRoot(context)
             station_context = station.GetMyContextFromRoot(context)
@@ -177,49 +273,85 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             fault_port = station.GetOutputPort("station.fault")
             recorder = SessionRecorder(out, loaded)
             last_status = [-math.inf]
+            last_run = [0]
+
+            def admit(tick: TickStart) -> bool:
+                why = policy.admit(tick)
+                if why is not None:
+                    supervisor.trip(LATE_TICK, why, context.get_time())
+                return why is None and not supervisor.tripped
 
             def step(n: int, _: float) -> None:
-                simulator.AdvanceTo(n * period + ACT_DELAY_S)
-                for hook in hooks:
-                    hook()
-                hooks.clear()
+                if n > last_run[0] + 1:
+                    # Slots skipped after a stall: move the diagram's clock over them without
+                    # running their events (no pulse or set-point is ever sent late).
+                    context.SetTime((n - 0.5) * period)
+                    simulator.Initialize(InitializeParams(suppress_initialization_events=True))
+                simulator.AdvanceTo(n * period + STEP_END_S)
+                last_run[0] = n
+
+            def publish(t: float, signals: dict, fault) -> None:
+                live.publish(t, signals, {
+                    "late_ticks": stats.late_ticks, "ticks": stats.ticks,
+                    "fault_code": fault.code, "fault_message": fault.message,
+                    "devices": _health(devices, exo.age_s())})
 
             def tick_end(timing: TickTiming) -> None:
                 t = context.get_time()
                 signals = {name: port.Eval(c) for name, port, c in ports}
                 if stop() and not supervisor.tripped:
-                    names = ", ".join(signal.Signals(x).name for x in stop.signals) or "stop"
+                    names = ", ".join(signal.Signals(x).name for x in stop.signals) or "Stop"
                     supervisor.request_stop(f"operator stop ({names})", t)
-                supervisor.check(t, exo.age_s(), timing.missed, signals)
+                supervisor.check(t, exo.age_s(), signals)
                 fault = fault_port.Eval(station_context)
-                recorder.append(t, signals, timing, fault)
+                recorder.append(t, signals, timing, fault, exo.last_sent_age_s)
+                if live is not None:
+                    publish(t, signals, fault)
                 while pending and pending[0].at_s <= t:
-                    hook = apply_injection(pending.pop(0), devices)
-                    if hook is not None:
-                        hooks.append(hook)
+                    apply_injection(pending.pop(0), devices, loop)
                 if not quiet and time.monotonic() - last_status[0] >= status_every:
                     last_status[0] = time.monotonic()
                     status = _status(t, signals, stats, fault)
                     sys.stderr.write(f"\r{status}   " if tty else f"{status}\n")
                     sys.stderr.flush()
 
-            run_realtime(step, period, duration_s or s.duration_s,
-                         should_stop=lambda: supervisor.tripped, on_tick_end=tick_end,
-                         stats=stats)
+            realtime = claim_realtime(s.rig.realtime)
+            try:
+                run_realtime(step, period, duration_s or s.duration_s,
+                             should_stop=lambda: supervisor.tripped or stop(),
+                             on_tick_end=tick_end, sleep=loop.sleep, stats=stats, admit=admit)
+            finally:
+                realtime.release()
+            if stop() and not supervisor.tripped:  # stopped between ticks
+                names = ", ".join(signal.Signals(x).name for x in stop.signals) or "Stop"
+                supervisor.request_stop(f"operator stop ({names})", context.get_time())
             if supervisor.tripped:
-                ended = f"safe state after {supervisor.watchdog.fault.code}"
+                fault = supervisor.watchdog.fault
+                outcome = "operator_stop" if fault.code == "operator_stop" else "fault"
+                if live is not None:  # the fault on the page, also when no tick ran after it
+                    publish(context.get_time(), {n: p.Eval(c) for n, p, c in ports}, fault)
+                ended = f"safe state after {fault.code}: {fault.message}"
         except BaseException as err:
-            ended = f"error: {type(err).__name__}: {err}"
+            ended, outcome = f"error: {type(err).__name__}: {err}", "fault"
             raise
         finally:
+            if thresholds is not None:
+                gc.set_threshold(*thresholds)
             gc.unfreeze()
             if not quiet and tty:
                 sys.stderr.write("\n")  # ends the redrawn line
             if recorder is not None:
                 recorder.close()
-    rig = {"ended": ended, "emulated": sorted(devices.emulated),
+    if live is not None:
+        steps = ", ".join(f"{r.name} " + ("done" if r.error is None else "FAILED")
+                          + f" ({1e3 * r.duration_s:.0f} ms)" for r in shutdown.records)
+        live.finish(f"session ended: {ended}; shutdown: {steps}")
+    rig = {"ended": ended, "outcome": outcome, "emulated": sorted(devices.emulated),
            "t0_monotonic_s": stats.due_s[0] if stats.ticks else None,  # session time 0
-           "timing": _timing(stats), "faults": supervisor.report(),
+           "timing": _timing(stats),
+           "lateness": policy.report(supervisor.worst_data_age_s),
+           "realtime": realtime.report() if realtime is not None else None,
+           "faults": supervisor.report(),
            "shutdown": [{"step": r.name, "started_after_ms": round(1e3 * r.started_after_s, 3),
                          "duration_ms": round(1e3 * r.duration_s, 3),
                          "error": None if r.error is None else str(r.error)}
@@ -229,7 +361,14 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
         if stops:
             rig["stop_signal_to_safe_state_ms"] = round(
                 1e3 * (stops[0].detected_at_s + stops[0].to_safe_state_s - stop.set_at_s), 3)
-    return write_session_report(out, loaded, rig, animation)
+    say("writing results… (Ctrl-C waits until the folder is whole)")
+    sys.stdout.flush()
+    try:
+        with stop_on_signals():  # a Ctrl-C now must not lose the figures
+            return write_session_report(out, loaded, rig, animation)
+    finally:
+        if live is not None:
+            live.close()
 
 
 def _timing(stats: RunStats) -> dict:
@@ -238,7 +377,8 @@ def _timing(stats: RunStats) -> dict:
         return None if not math.isfinite(seconds) else round(1e3 * seconds, 4)
 
     return {"rate_hz": round(1.0 / stats.period_s, 6), "ticks": stats.ticks,
+            "late_after_ms": 1e3 * LATE_AFTER_S, "late_ticks": stats.late_ticks,
+            "skipped_ticks": stats.skipped_ticks,
+            "late_p99_ms": ms(stats.late_p99_s), "late_max_ms": ms(stats.late_max_s),
             "latency_p50_ms": ms(stats.latency_p50_s), "latency_p99_ms": ms(stats.latency_p99_s),
-            "latency_max_ms": ms(stats.latency_max_s), "jitter_std_ms": ms(stats.jitter_std_s),
-            "jitter_max_ms": ms(stats.jitter_max_s), "missed_deadlines": stats.missed_deadlines,
-            "overruns": stats.overruns, "skipped_ticks": stats.skipped_ticks}
+            "latency_max_ms": ms(stats.latency_max_s), "jitter_std_ms": ms(stats.jitter_std_s)}

@@ -21,6 +21,7 @@ from hapc_drake.rig.devices.exo_h3 import ExoH3Link
 from hapc_drake.rig.devices.rehamove3 import RehaMove3
 from hapc_drake.rig.drivers.exo_h3 import ExoH3
 from hapc_drake.rig.drivers.rehamove3 import RehaMove3Stimulator
+from hapc_drake.rig.realtime import EMULATED_DEVICE_PRIORITY
 from hapc_drake.rig.safety import H3_TORQUE_LIMIT_NM, RM3_LL_MAX_POINT_US, ramp_factor
 from hapc_drake.rig.supervisor import RigSupervisor
 from hapc_drake.rig.transports.byte_stream import SerialStream
@@ -68,8 +69,7 @@ def open_devices(loaded: LoadedScenario, emulate: set[str] | None = None,
     pulses when both are emulated."""
     rig, s = loaded.scenario.rig, loaded.scenario
     emulate = set(rig.emulate if emulate is None else emulate)
-    supervisor = RigSupervisor(len(s.channels), stale_after_s=rig.exo.stale_after_s,
-                               deadline_misses_allowed=rig.deadline_misses_allowed)
+    supervisor = RigSupervisor(len(s.channels), stale_after_s=rig.exo.stale_after_s)
     closers: list = []
     emulated: dict[str, object] = {}
     try:
@@ -100,7 +100,8 @@ def open_devices(loaded: LoadedScenario, emulate: set[str] | None = None,
             interface, channel = "virtual", f"hapc-emulated-exo-{os.getpid()}-{time.time_ns()}"
             legs = LegsProcess(loaded, pulses)
             closers.append(legs.close)
-            exo_emulator = ExoH3Emulator(channel, legs=legs)
+            exo_emulator = ExoH3Emulator(channel, legs=legs, fifo_priority=(
+                EMULATED_DEVICE_PRIORITY if rig.realtime else None))
             closers.append(exo_emulator.close)
             emulated["exo"] = exo_emulator
         bus = open_bus(interface, channel)
@@ -154,7 +155,7 @@ def make_rig_station(loaded: LoadedScenario, devices: RigDevices) -> Diagram:
         devices.stimulator, devices.supervisor, period_s=period,
         frequency_hz=s.controller.stim_frequency_hz, device_channel=device_channels(loaded),
         cap_us=caps, current_ma=rig.stimulator.current_ma,
-        current_cap_ma=rig.stimulator.current_cap_ma, ramp=ramp))
+        current_cap_ma=rig.stimulator.current_cap_ma, ramp=ramp, data_age=exo.age_s))
     fault = builder.AddNamedSystem("fault", SupervisorFault(devices))
     builder.ExportInput(exo.GetInputPort("exo.torque"), "exo.torque")
     builder.ExportInput(stim.GetInputPort("fes.pulse_width"), "fes.pulse_width")

@@ -7,6 +7,7 @@ for good and the fault is reported. Plain Python, no Drake."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hapc_drake.ports import StationFault
-from hapc_drake.rig.safety import ELECTRODE_ERROR, NO_FAULT, Watchdog
+from hapc_drake.rig.safety import ELECTRODE_ERROR, NO_FAULT, STALE_EXO, Watchdog
 
 SafeAction = tuple[str, Callable[[], object]]  # (name, action that makes one device safe)
 
@@ -38,8 +39,13 @@ class RigSupervisor:
     """Latching fault handling for one session (see module docstring)."""
 
     def __init__(self, n_channels: int, *, stale_after_s: float,
-                 deadline_misses_allowed: int = 0, clock: Callable[[], float] = time.monotonic):
-        self.watchdog = Watchdog(stale_after_s, deadline_misses_allowed)
+                 clock: Callable[[], float] = time.monotonic,
+                 on_fault: Callable[[StationFault], None] | None = None):
+        """`on_fault` hears each latched fault the moment it latches (the operator's terminal
+        and live view), after the devices were made safe."""
+        self.watchdog = Watchdog(stale_after_s)
+        self.on_fault = on_fault
+        self.worst_data_age_s = 0.0  # the oldest exo data a command was sent from (s)
         self.channel_enabled = np.ones(n_channels, dtype=bool)
         self.records: list[FaultRecord] = []
         self._clock = clock
@@ -67,17 +73,29 @@ class RigSupervisor:
         if not self.watchdog.tripped:
             self._enter_safe_state(self.watchdog.trip(code, message, time_s, channel))
 
-    def check(self, time_s: float, exo_age_s: float | None, deadline_missed: bool,
+    def check(self, time_s: float, exo_age_s: float | None,
               signals: Mapping[str, np.ndarray]) -> None:
-        """The per-tick watchdog: stale exo data, a missed deadline, non-finite signals.
+        """The per-tick watchdog: stale exo data, non-finite signals.
 
         `exo_age_s` is the age of the latest complete exo reading (None: none yet)."""
         if self.watchdog.tripped:
             return
         last = None if exo_age_s is None else time_s - exo_age_s
-        fault = self.watchdog.check(time_s, last, deadline_missed, None, signals)
+        fault = self.watchdog.check(time_s, last, None, signals)
         if fault is not None:
             self._enter_safe_state(fault)
+
+    def fresh_enough(self, data_age_s: float | None, what: str, time_s: float) -> bool:
+        """Whether a command computed from exo data `data_age_s` old (None: no reading) may go
+        out now; if not, latch `stale_exo` (the command is not sent)."""
+        limit = self.watchdog.stale_after_s
+        if data_age_s is not None and math.isfinite(data_age_s) and data_age_s <= limit:
+            self.worst_data_age_s = max(self.worst_data_age_s, data_age_s)
+            return True
+        age = "no exo reading" if data_age_s is None else f"exo data {1e3 * data_age_s:.1f} ms old"
+        self.trip(STALE_EXO, f"{what} not sent: computed from {age} (limit "
+                  f"{1e3 * limit:.0f} ms)", time_s)
+        return False
 
     def electrode_error(self, channel: int, time_s: float, detail: str = "") -> None:
         """Stop one channel for good (the others go on) and report it."""
@@ -108,6 +126,9 @@ class RigSupervisor:
         elapsed = self._clock() - started
         self.records.append(FaultRecord(fault.code, fault.message, fault.time_s, fault.channel,
                                         elapsed, tuple(done), started))
+        if self.on_fault is not None:
+            with contextlib.suppress(Exception):  # telling the operator never undoes the safety
+                self.on_fault(fault)
 
     def report(self) -> list[dict]:
         """The fault records as JSON-ready dicts (times in s, the safe-state time in ms)."""

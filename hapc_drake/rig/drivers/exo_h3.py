@@ -3,6 +3,7 @@ the latest complete status cycle just before each controller tick and sends the 
 command just after it, through the safety limits; any fault latches the supervisor, which
 motor-stops the exoskeleton at once."""
 
+import math
 import time
 
 import numpy as np
@@ -32,6 +33,7 @@ class ExoH3(LeafSystem):
         self.link, self._supervisor, self._clock = link, supervisor, clock
         self._limit, self._margin, self._ramp = torque_limit_nm, margin_rad, ramp
         self.last_reading_s: float | None = None  # monotonic time of the latest complete cycle
+        self.last_sent_age_s = math.nan  # the age of the data behind the latest set-points (s)
         self._cycle = -1
         self._command = self.DeclareVectorInputPort("exo.torque", N_JOINTS)
         self._q = self.DeclareDiscreteState(np.zeros(N_JOINTS))
@@ -86,6 +88,11 @@ class ExoH3(LeafSystem):
         if self._supervisor.tripped:
             sent[:] = 0.0  # the supervisor motor-stopped the exoskeleton
             return
+        age = self.age_s()
+        if not self._supervisor.fresh_enough(age, "exo torque", context.get_time()):
+            sent[:] = 0.0
+            return
+        self.last_sent_age_s = age
         command = self._command.Eval(context)
         if not np.all(np.isfinite(command)):
             self._supervisor.trip(NON_FINITE, f"non-finite exo.torque command {command}",

@@ -3,6 +3,8 @@ stimulation frequency it sends one biphasic, charge-balanced low-level pulse per
 width the controller asks for, through the safety limits; before every controller tick it
 reads the acknowledgements (what was delivered, electrode errors, transport trouble)."""
 
+from collections.abc import Callable
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -30,14 +32,18 @@ class RehaMove3Stimulator(LeafSystem):
     width acknowledged in the latest stimulation period, 0 if none).
 
     `device_channel[i]` is the RehaMove3 channel of scenario channel i; `cap_us` the subject's
-    pulse-width caps; `ramp(t)` scales the widths at the start (0 → 1)."""
+    pulse-width caps; `ramp(t)` scales the widths at the start (0 → 1); `data_age()` is the
+    age (s, None: none yet) of the exo reading the widths are computed from: older than the
+    supervisor's limit, no pulse goes out."""
 
     def __init__(self, client: RehaMove3, supervisor: RigSupervisor, *, period_s: float,
                  frequency_hz: float, device_channel: list[int], cap_us: np.ndarray,
-                 current_ma: float, current_cap_ma: float, ramp):
+                 current_ma: float, current_cap_ma: float, ramp,
+                 data_age: Callable[[], float | None]):
         super().__init__()
         k = len(device_channel)
         self.client, self._supervisor, self._ramp = client, supervisor, ramp
+        self._data_age = data_age  # age (s) of the exo reading the widths are computed from
         self._device_channel = list(device_channel)
         self._scenario_channel = {d: i for i, d in enumerate(device_channel)}
         # The last line of defence: the package's ceilings, whatever the files said.
@@ -75,6 +81,8 @@ class RehaMove3Stimulator(LeafSystem):
         self._acked[:] = 0.0
         if self._supervisor.tripped:
             return  # no further pulses: the supervisor sent Ll_stop
+        if not self._supervisor.fresh_enough(self._data_age(), "pulses", context.get_time()):
+            return
         command = self._command.Eval(context)
         if not np.all(np.isfinite(command)):
             self._supervisor.trip(NON_FINITE, f"non-finite fes.pulse_width command {command}",

@@ -43,6 +43,7 @@ from hapc_drake.rig.codecs.exo_h3_can import (
     Quantity,
     Side,
 )
+from hapc_drake.rig.realtime import hold_fifo
 from hapc_drake.rig.transports.can_bus import open_bus
 
 HISTORY = 100_000  # received commands the emulator keeps, newest last
@@ -148,8 +149,12 @@ class ExoH3Emulator:
         bus: can.BusABC | None = None,
         clock: Callable[[], float] = time.monotonic,
         start: bool = True,
+        fifo_priority: int | None = None,
     ) -> None:
-        """Open its own bus on `interface`/`channel` (or use `bus`) and start unless told not to."""
+        """Open its own bus on `interface`/`channel` (or use `bus`) and start unless told not to.
+        `fifo_priority`: run the thread under SCHED_FIFO at that priority where the OS allows
+        (a device keeps its own time, whatever else the computer runs)."""
+        self._fifo_priority = fifo_priority
         self.legs: Legs = DampedLegs() if legs is None else legs
         self.period_s = float(period_s)
         self.battery_v = float(battery_v)
@@ -286,6 +291,8 @@ class ExoH3Emulator:
 
     def _run(self) -> None:
         """Thread body: serve commands between status cycles on a fixed 10 ms schedule."""
+        if self._fifo_priority is not None:
+            hold_fifo(self._fifo_priority)
         try:
             next_t = self._clock()
             while not self._stop.is_set():
