@@ -17,13 +17,12 @@ from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import make_controller
 from hapc_drake.controller.reference_path import default_path
 from hapc_drake.ports import N_JOINTS
-from hapc_drake.rig.lateness import Budgets, LatenessPolicy
+from hapc_drake.rig.lateness import LatenessPolicy, budgets_for
 from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.runner import RunStats, TickStart, run_realtime
 from hapc_drake.rig.safety import H3_TORQUE_LIMIT_NM, RM3_LL_MAX_POINT_US
 from hapc_drake.rig.station import open_devices
 
-STIMULATOR_ACK_TIMEOUT_S = 0.2  # hapc_drake.rig.devices.rehamove3.RehaMove3's default
 SHOWN_CHARS = 200  # of a device's error message, in a problem
 
 
@@ -68,10 +67,7 @@ def timing_test(loaded: LoadedScenario, duration_s: float, report: CheckReport,
     controller.GetInputPort("joint.position").FixValue(context, np.concatenate([start, start]))
     controller.GetInputPort("joint.velocity").FixValue(context, np.zeros(N_JOINTS))
     simulator.AdvanceTo(3 * period)  # compiled kernels loaded before the clock starts
-    policy = LatenessPolicy(Budgets(
-        exo_link_s=s.rig.exo.stale_after_s, stimulator_ack_s=STIMULATOR_ACK_TIMEOUT_S,
-        data_age_s=s.rig.exo.stale_after_s, late_ticks_allowed=s.rig.late_ticks_allowed,
-        window_s=s.rig.late_window_s))
+    policy = LatenessPolicy(budgets_for(s.rig))
     refusals: list[str] = []
 
     def admit(tick: TickStart) -> bool:

@@ -20,6 +20,8 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from hapc_drake.config.scenario import RigConfig
+from hapc_drake.rig.devices.rehamove3 import ACK_TIMEOUT_S
 from hapc_drake.rig.runner import TickStart
 
 
@@ -32,6 +34,14 @@ class Budgets:
     data_age_s: float
     late_ticks_allowed: int
     window_s: float
+
+
+def budgets_for(rig: RigConfig, stimulator_ack_s: float = ACK_TIMEOUT_S) -> Budgets:
+    """The budgets of a scenario's `rig` block and a stimulator client's acknowledgement
+    timeout."""
+    return Budgets(exo_link_s=rig.exo.stale_after_s, stimulator_ack_s=stimulator_ack_s,
+                   data_age_s=rig.exo.stale_after_s, late_ticks_allowed=rig.late_ticks_allowed,
+                   window_s=rig.late_window_s)
 
 
 @dataclass

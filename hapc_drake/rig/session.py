@@ -24,7 +24,7 @@ from hapc_drake.controller import connect_station, make_controller
 from hapc_drake.ports import N_JOINTS
 from hapc_drake.results.tables import write_inputs
 from hapc_drake.rig.drivers.timing import STEP_END_S
-from hapc_drake.rig.lateness import Budgets, LatenessPolicy
+from hapc_drake.rig.lateness import LatenessPolicy, budgets_for
 from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.recording import (
     CONTROLLER_SIGNALS,
@@ -171,10 +171,6 @@ def _status(t: float, signals: dict, stats: RunStats, fault) -> str:
             f"fault {fault.code}")
 
 
-OUTCOMES = ("completed", "operator_stop", "fault")
-"""How a session ends (summary.json's rig.outcome; `hapc rig`'s exit codes 0, 3, 4)."""
-
-
 def _announce(fault, tty: bool) -> None:
     """Say a latched fault on stderr the moment it latches (the status line is cut first)."""
     lead = "\r\033[K" if tty else ""
@@ -196,15 +192,6 @@ def _health(devices: RigDevices, exo_age_s: float | None) -> dict[str, str]:
             "RehaMove3": kind("stimulator") + ("Ll_stop sent" if safe else "pulsing")}
 
 
-def _budgets(loaded: LoadedScenario, devices: RigDevices) -> Budgets:
-    """The lateness policy's budgets for this scenario and these devices."""
-    rig = loaded.scenario.rig
-    return Budgets(exo_link_s=rig.exo.stale_after_s,
-                   stimulator_ack_s=devices.stimulator.ack_timeout_s,
-                   data_age_s=rig.exo.stale_after_s, late_ticks_allowed=rig.late_ticks_allowed,
-                   window_s=rig.late_window_s)
-
-
 def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None = None,
                 stimulator_port: str | None = None, can_channel: str | None = None,
                 duration_s: float | None = None, injections: tuple[Injection, ...] = (),
@@ -224,7 +211,7 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
     supervisor = devices.supervisor
     tty = sys.stderr.isatty()
     supervisor.on_fault = lambda fault: _announce(fault, tty)
-    policy = LatenessPolicy(_budgets(loaded, devices))
+    policy = LatenessPolicy(budgets_for(s.rig, devices.stimulator.ack_timeout_s))
     stats = RunStats(period_s=period)
     recorder: SessionRecorder | None = None
     ended, outcome = "completed (duration reached)", "completed"
@@ -296,12 +283,16 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                     "fault_code": fault.code, "fault_message": fault.message,
                     "devices": _health(devices, exo.age_s())})
 
-            def tick_end(timing: TickTiming) -> None:
-                t = context.get_time()
-                signals = {name: port.Eval(c) for name, port, c in ports}
+            def operator_stop(t: float) -> None:
+                """Latch the operator's stop (a signal, or the view's Stop) if one came."""
                 if stop() and not supervisor.tripped:
                     names = ", ".join(signal.Signals(x).name for x in stop.signals) or "Stop"
                     supervisor.request_stop(f"operator stop ({names})", t)
+
+            def tick_end(timing: TickTiming) -> None:
+                t = context.get_time()
+                signals = {name: port.Eval(c) for name, port, c in ports}
+                operator_stop(t)
                 supervisor.check(t, exo.age_s(), signals)
                 fault = fault_port.Eval(station_context)
                 recorder.append(t, signals, timing, fault, exo.last_sent_age_s)
@@ -322,9 +313,7 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                              on_tick_end=tick_end, sleep=loop.sleep, stats=stats, admit=admit)
             finally:
                 realtime.release()
-            if stop() and not supervisor.tripped:  # stopped between ticks
-                names = ", ".join(signal.Signals(x).name for x in stop.signals) or "Stop"
-                supervisor.request_stop(f"operator stop ({names})", context.get_time())
+            operator_stop(context.get_time())  # a stop that came between ticks
             if supervisor.tripped:
                 fault = supervisor.watchdog.fault
                 outcome = "operator_stop" if fault.code == "operator_stop" else "fault"

@@ -76,6 +76,7 @@ from hapc_drake.rig.transports.byte_stream import ByteStream, TransportError
 DEVICE_BUFFER_PULSES = 10
 _READ_CHUNK = 4096
 _MAX_READS_PER_POLL = 16
+ACK_TIMEOUT_S = 0.2  # a pulse unacknowledged this long is reported as ACK_TIMEOUT
 _WAIT_SLICE_S = 0.01
 
 
@@ -187,7 +188,7 @@ class RehaMove3:
         max_width_us: float,
         max_current_ma: float,
         gap_us: int = 100,
-        ack_timeout_s: float = 0.2,
+        ack_timeout_s: float = ACK_TIMEOUT_S,
         probe_interval_s: float = 0.1,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
