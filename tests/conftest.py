@@ -10,6 +10,16 @@ import pytest  # noqa: E402
 from hapc_drake.config.data_files import scenarios_dir  # noqa: E402
 from hapc_drake.config.scenario import load_scenario  # noqa: E402
 
+TIMING_MODULES = "test_rig_"  # the rig's modules: its loop and the device emulators keep time
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests that hold real time `timing`: the README's command runs them on their own,
+    after the others have run two at a time (a test beside them would make their ticks late)."""
+    for item in items:
+        if item.module.__name__.startswith(TIMING_MODULES):
+            item.add_marker(pytest.mark.timing)
+
 
 @pytest.fixture(scope="session")
 def loaded():

@@ -251,6 +251,7 @@ def test_replay_serves_the_animation_until_ctrl_c(run):
     assert process.returncode == 0 and "stopped serving" in stdout
 
 
+@pytest.mark.timing  # a rig session, or a run paced to the wall clock
 def test_meshcat_shows_the_run_live_at_real_time(tmp_path):
     process = subprocess.Popen([sys.executable, "-m", "hapc_drake.cli", "simulate",
                                 "high_low_error", "--duration", "1.5", "--meshcat",

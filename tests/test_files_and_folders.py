@@ -301,6 +301,7 @@ def test_progress_in_a_log_is_a_few_plain_lines(tmp_path):
     assert 1 <= len(progress) <= 12 and progress[-1].strip().startswith("simulating 100%")
 
 
+@pytest.mark.timing  # a rig session, or a run paced to the wall clock
 def test_a_killed_rig_session_stays_marked_and_report_says_so(tmp_path, capsys):
     out = tmp_path / "session"
     scenario = tolerant_rig_scenario(tmp_path)

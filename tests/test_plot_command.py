@@ -189,6 +189,7 @@ def test_fitness_png_of_a_model_mismatch_run(tmp_path, capsys):
         in capsys.readouterr().err
 
 
+@pytest.mark.timing  # a rig session, or a run paced to the wall clock
 def test_a_rig_session_plots_as_hapc_report_drew_it(tmp_path, capsys):
     tolerant = tolerant_rig_scenario(tmp_path)  # a stall of this machine must not stop it
     session = tmp_path / "session"

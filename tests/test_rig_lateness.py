@@ -2,6 +2,7 @@
 computed from data older than the budget (on emulated devices)."""
 
 import math
+import os
 import time
 
 import numpy as np
@@ -10,10 +11,11 @@ import pytest
 from hapc_drake.config.scenario import load_scenario
 from hapc_drake.rig.codecs.exo_h3_can import ControlType
 from hapc_drake.rig.drivers.timing import ACT_DELAY_S, STEP_END_S
-from hapc_drake.rig.lateness import Budgets, LatenessPolicy
+from hapc_drake.rig.lateness import LATE_CAUSES, Budgets, LatenessPolicy, late_cause
 from hapc_drake.rig.runner import TickStart
 from hapc_drake.rig.safety import STALE_EXO
 from hapc_drake.rig.supervisor import RigSupervisor
+from hapc_drake.rig.tick_probe import UNKNOWN, TickProbe, TickShare
 
 TORQUE_SET_POINT_ID = 73  # protocols.md: the Exo-H3's torque set-point command
 BUDGETS = Budgets(exo_link_s=0.030, stimulator_ack_s=0.200, data_age_s=0.030,
@@ -52,10 +54,72 @@ def test_too_many_late_ticks_in_the_window_stop_the_session():
     assert [policy.admit(tick(t, late_s=late)) for t in (0.0, 0.3, 0.6)] == [None] * 3
     assert policy.admit(tick(0.65)) is None  # an on-time tick does not count
     why = policy.admit(tick(0.9, late_s=late))
-    assert why == "4 late ticks within 1 s (rig.late_ticks_allowed: 3)"
+    assert why == "4 late ticks within 1 s (rig.late_ticks_allowed: 3); cause: unexplained"
     spaced = LatenessPolicy(BUDGETS)
     assert all(spaced.admit(tick(0.4 * k, skipped=1)) is None for k in range(20))
     assert spaced.most_late_in_window == 3
+
+
+def share_ms(own=1.5, runqueue=0.0, threads=1.0, steal=0.0, faults=0) -> TickShare:
+    return TickShare(own / 1e3, runqueue / 1e3, threads / 1e3, steal / 1e3, faults)
+
+
+@pytest.mark.parametrize("share, cause", [
+    (share_ms(steal=20.0), "vm"),               # a 12 ms late tick: half of it is 6 ms
+    (share_ms(runqueue=7.0), "machine"),
+    (share_ms(threads=9.0, runqueue=7.0), "threads"),  # the biggest covering share
+    (share_ms(own=13.0), "step"),
+    (share_ms(own=5.9, threads=5.9), "unexplained"),  # neither covers half of 12 ms
+    (UNKNOWN, "unexplained"),                   # NaN covers nothing
+    (share_ms(steal=20.0, faults=1), "paging"),  # a wait for the disk, whatever else came
+])
+def test_a_late_tick_is_given_the_biggest_share_that_covers_half_its_lateness(share, cause):
+    # Gap 22 ms at a 10 ms period: 12 ms over, though the wake-up itself was 2 ms late.
+    assert late_cause(tick(1.0, gap_s=0.022, late_s=0.002, skipped=1), share, 0.010) == cause
+    assert late_cause(tick(1.0, gap_s=0.011, late_s=0.001), share, 0.010) is None  # not late
+
+
+def test_the_policy_counts_late_ticks_by_cause_and_names_the_cause_of_a_refusal():
+    policy = LatenessPolicy(BUDGETS)
+    assert policy.admit(tick(1.0, gap_s=0.020, late_s=0.010), share_ms(steal=10.0), 0.01) is None
+    assert policy.admit(tick(2.0, gap_s=0.017, late_s=0.007), share_ms(runqueue=6.0),
+                        0.01) is None
+    why = policy.admit(tick(3.0, gap_s=0.045, late_s=0.035), share_ms(steal=30.0), 0.01)
+    assert why == ("tick 45.0 ms after the one before (the Exo-H3 link allows 30 ms); cause: vm, "
+                   "steal 30.0 ms, run queue 0.0 ms, other threads 1.0 ms, own CPU 1.5 ms")
+    assert policy.report(0.0)["late_causes"] == {  # the refused one never ran
+        "paging": 0, "vm": 1, "machine": 1, "threads": 0, "step": 0, "unexplained": 0}
+    assert set(policy.causes) == set(LATE_CAUSES)
+
+
+def _spin_cpu(seconds: float) -> None:
+    """Busy-loop until this thread has used `seconds` of CPU (not of wall time)."""
+    end = time.thread_time() + seconds
+    while time.thread_time() < end:
+        pass
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="Linux's counters")
+def test_the_probe_tells_own_work_from_other_threads_and_from_sleep():
+    import threading
+
+    probe = TickProbe()
+    try:
+        _spin_cpu(0.030)
+        own = probe.share()
+        assert own.own_cpu_s >= 0.030 and own.threads_s < 0.010
+        worker = threading.Thread(target=_spin_cpu, args=(0.030,))
+        worker.start()
+        worker.join()
+        other = probe.share()
+        assert other.threads_s >= 0.030 and other.own_cpu_s < 0.010
+        time.sleep(0.030)
+        slept = probe.share()
+        assert slept.own_cpu_s < 0.005 and slept.threads_s < 0.005
+        assert slept.runqueue_s >= 0.0 and slept.steal_s >= 0.0  # read, not NaN, on Linux
+        assert slept.major_faults >= 0.0
+    finally:
+        probe.close()
 
 
 def test_the_report_says_how_close_each_budget_came():

@@ -33,7 +33,7 @@ from hapc_drake.cli.main import main
 from hapc_drake.config.scenario import load_scenario
 from hapc_drake.results.ticks_csv import read_table
 from hapc_drake.rig.live_view import GIL_SWITCH_S, STOPPING, LiveView
-from hapc_drake.rig.view.page import Page, band_outline
+from hapc_drake.rig.view.page import TEXT_CHANGES_JS, Page, band_outline
 from hapc_drake.rig.view.readout import joint_rows, muscle_rows
 from hapc_drake.rig.view.replay import Playback, read_recording
 from hapc_drake.rig.view.server import FIRST_PORT, PORT_TRIES, ViewServerError
@@ -309,25 +309,9 @@ def wait_for_text(page, css_class: str, pattern: str) -> str:
 
 
 def updates_per_second(page, css_class: str, seconds: float = 2.0) -> float:
-    """How often the span's text changes per second (the document's updates reaching the page),
-    sampled every 5 ms in the browser (Bokeh may replace the span: found afresh each time)."""
-    changes = page.evaluate(
-        """([cls, ms]) => new Promise(done => {
-            const find = root => {
-                const hit = root.querySelector("." + cls);
-                if (hit) return hit;
-                for (const el of root.querySelectorAll("*")) {
-                    const inner = el.shadowRoot && find(el.shadowRoot);
-                    if (inner) return inner;
-                }
-                return null;
-            };
-            const text = () => { const el = find(document); return el ? el.textContent : ""; };
-            let last = text(), n = 0;
-            const poll = setInterval(() => { const t = text(); if (t !== last) { n++; last = t; } },
-                                     5);
-            setTimeout(() => { clearInterval(poll); done(n); }, ms);
-        })""", [css_class, seconds * 1e3])
+    """How often the span's text changes per second (the document's updates reaching the
+    page)."""
+    changes = page.evaluate(TEXT_CHANGES_JS, [css_class, seconds * 1e3])
     return changes / seconds
 
 

@@ -4,7 +4,9 @@ state, an electrode error stops only its channel, and an exception still stops e
 
 import csv
 import dataclasses
+import gc
 import json
+import math
 import time
 
 import numpy as np
@@ -14,7 +16,13 @@ from conftest import assert_ilc_laws_hold
 from hapc_drake.config.scenario import load_scenario
 from hapc_drake.results.tables import align
 from hapc_drake.rig.codecs.exo_h3_can import ControlType
-from hapc_drake.rig.session import Injection, run_session
+from hapc_drake.rig.lateness import LATE_CAUSES
+from hapc_drake.rig.session import (
+    FULL_COLLECTIONS_HELD,
+    CollectorHold,
+    Injection,
+    run_session,
+)
 from hapc_drake.rig.station import open_devices
 from hapc_drake.sim.simulate import simulate
 
@@ -185,6 +193,26 @@ def test_an_electrode_error_stops_that_channel_only(loaded, tmp_path):
     assert ticks[-1]["fault"] == "electrode_error" and ticks[-1]["fault_channel"] == "1"
 
 
+def test_full_collections_are_held_off_through_the_loop_and_the_shutdown(loaded, tmp_path):
+    # The hold by itself: frozen and no third-generation threshold inside, all back after.
+    before = gc.get_threshold()
+    with CollectorHold() as collector:
+        collector.hold()
+        assert gc.get_threshold() == (*before[:2], FULL_COLLECTIONS_HELD)
+        assert gc.get_freeze_count() > 0
+    assert gc.get_threshold() == before and gc.get_freeze_count() == 0
+    # In a session: still held while the devices shut down (a full collection then would
+    # delay Ll_stop's acknowledgement), put back once the session returns.
+    devices = open_devices(tolerant(loaded))
+    seen = []
+    steps = devices.shutdown_steps
+    devices.shutdown_steps = lambda: [("look", lambda: seen.append(gc.get_threshold()))] + steps()
+    run_session(tolerant(loaded), tmp_path / "s", duration_s=0.3, quiet=True, devices=devices,
+                animation=False)
+    assert seen == [(*before[:2], FULL_COLLECTIONS_HELD)]
+    assert gc.get_threshold() == before and gc.get_freeze_count() == 0
+
+
 def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, tmp_path,
                                                                        monkeypatch):
     scenario = tolerant(loaded)
@@ -209,6 +237,13 @@ def test_an_exception_mid_session_still_sends_ll_stop_and_stops_the_exo(loaded, 
     assert len(read_csv(tmp_path / "s" / "ticks.csv")) == 149  # flushed on the way out
 
 
+def machine_stalled(row: dict) -> bool:
+    """Whether the hypervisor (steal) or other processes (run queue) took more than 1 ms of
+    the interval before this ticks.csv row's tick."""
+    taken = [float(row[c]) for c in ("steal_ms", "runqueue_ms")]
+    return sum(v for v in taken if math.isfinite(v)) > 1.0
+
+
 STALLS = [(5, True), (15, True), (25, False), (60, False)]  # ms, whether the session rides on
 
 
@@ -218,8 +253,9 @@ def test_a_stall_rides_through_within_the_exo_link_budget_or_stops(loaded, tmp_p
     """The bundled rig_emulated (30 ms exo link, data age 30 ms) with the loop held up before a
     tick at 1 s: 5 and 15 ms ride through (the tick after follows the one before by 15 and
     25 ms), 25 and 60 ms stop the session before the late tick runs. No command ever goes out
-    from data older than 30 ms. A session stopped by one of this machine's own stalls (a
-    refusal not at the injected tick) is run again, at most three times."""
+    from data older than 30 ms. A session this machine stalled itself (a refusal not at the
+    injected tick, or the hypervisor's steal or other processes in the stalled tick's interval,
+    as the session's own probe reads them) is run again, at most three times."""
     for attempt in range(3):
         devices = open_devices(loaded)
         folder = tmp_path / f"s{attempt}"
@@ -227,21 +263,33 @@ def test_a_stall_rides_through_within_the_exo_link_budget_or_stops(loaded, tmp_p
                               injections=(Injection("stall", 1.0, stall_ms=stall_ms),))
         rig = summary["rig"]
         stops = [f["time_s"] for f in rig["faults"]]
-        if (rides and not stops) or (not rides and stops and 1.0 <= stops[0] <= 1.03):
+        ticks = read_csv(folder / "ticks.csv")
+        if rides and not stops:
+            # The tick after the one that applied the stall (at 1 s) is the stalled one.
+            row = ticks[next(i for i, r in enumerate(ticks) if float(r["time"]) >= 1.0) + 1]
+            if not machine_stalled(row):
+                break
+        elif not rides and stops and 1.0 <= stops[0] <= 1.03:
             break
-    ticks = read_csv(folder / "ticks.csv")
     assert all(float(r["data_age_ms"]) <= 30.0 for r in ticks)
     stall = [r for r in ticks if float(r["late_ms"]) > 1.0 and 1.0 <= float(r["time"]) <= 1.1]
     if rides:
         assert rig["outcome"] == "completed" and rig["lateness"]["refused"] is None
-        row = max(stall, key=lambda r: float(r["late_ms"]))  # the machine may add a small one
         assert float(row["late_ms"]) == pytest.approx(stall_ms, abs=3.0)
         assert int(row["skipped_before"]) == stall_ms // 10
+        late = float(row["late_ms"]) > 5.0 or int(row["skipped_before"]) > 0
+        assert bool(row["late_cause"]) == late  # 5 ms: woken ~4.5 ms late, not late
+        if late:
+            assert row["late_cause"] in LATE_CAUSES  # a held-up sleep: mostly "unexplained"
+            assert rig["lateness"]["late_causes"][row["late_cause"]] >= 1
         assert rig["timing"]["late_ticks"] >= (stall_ms > 5)  # 5 ms: woken ~4.5 ms late
     else:
-        assert rig["outcome"] == "fault" and not stall
+        assert rig["outcome"] == "fault"
+        # The stalled tick never ran (a tick a little late from the machine itself may have).
+        assert not [r for r in stall if float(r["late_ms"]) >= stall_ms]
         fault = rig["faults"][0]
-        assert fault["code"] == "late_tick" and "Exo-H3 link allows 30 ms" in fault["message"]
+        assert fault["code"] == "late_tick" and "Exo-H3 link allows 30 ms); cause: " in (
+            fault["message"])
         assert fault["actions"] == ["no further pulses, Ll_stop sent", "exo motor-stopped"]
         assert float(ticks[-1]["time"]) <= fault["time_s"]  # the late tick never ran
         t0 = rig["t0_monotonic_s"]

@@ -1,7 +1,8 @@
 """The figure an operator asks for after a rig session (`rig_session.png`): each tick's
 latency and lateness over time against the exo link's budget, the exo torque the controller
 commanded against the set-point sent and the torque measured, and the pulse widths commanded
-against those delivered; late ticks and faults marked on every panel. Made from ticks.csv."""
+against those delivered; late ticks (with their causes counted in the title) and faults marked
+on every panel. Made from ticks.csv."""
 
 from __future__ import annotations
 
@@ -33,6 +34,13 @@ def _mark(ax, late_t: np.ndarray, fault_t: float | None) -> None:
         ax.axvline(fault_t, color=FAULT_COLOUR, lw=1.5, zorder=0)
 
 
+def _causes(columns: dict[str, list[str]]) -> str:
+    """": vm 2, machine 1" — the late ticks by cause (ticks.csv's `late_cause`), or ""."""
+    causes = [c for c in columns.get("late_cause", []) if c]
+    counts = {c: causes.count(c) for c in dict.fromkeys(causes)}
+    return (": " + ", ".join(f"{c} {n}" for c, n in counts.items())) if counts else ""
+
+
 def draw_session_figure(folder: Path, channels: list[str], late_after_ms: float,
                         late_allowed_ms: float, out: Path | None = None) -> Path | None:
     """Draw `rig_session.png` into `out` (default `folder`) from `folder`'s ticks.csv (None
@@ -60,7 +68,7 @@ def draw_session_figure(folder: Path, channels: list[str], late_after_ms: float,
                label=f"lateness the Exo-H3 link allows ({late_allowed_ms:g} ms)")
     _mark(ax, t[late], fault_t)
     ax.set(xlabel="session time (s)", ylabel="ms",
-           title=f"ticks: {rows} run, {int(late.sum())} late (orange)"
+           title=f"ticks: {rows} run, {int(late.sum())} late (orange){_causes(columns)}"
                  + (f", fault {fault_code} at {fault_t:.2f} s (red)" if fault_code else ""))
     ax.legend(loc="upper left", fontsize=8)
     for k, joint in enumerate(JOINT_NAMES):

@@ -22,6 +22,7 @@ from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.runner import RunStats, TickStart, run_realtime
 from hapc_drake.rig.safety import H3_TORQUE_LIMIT_NM, RM3_LL_MAX_POINT_US
 from hapc_drake.rig.station import open_devices
+from hapc_drake.rig.tick_probe import TickProbe
 
 SHOWN_CHARS = 200  # of a device's error message, in a problem
 
@@ -70,8 +71,10 @@ def timing_test(loaded: LoadedScenario, duration_s: float, report: CheckReport,
     policy = LatenessPolicy(budgets_for(s.rig))
     refusals: list[str] = []
 
+    probe: TickProbe | None = None  # opened in the loop's thread, after realtime
+
     def admit(tick: TickStart) -> bool:
-        why = policy.admit(tick)
+        why = policy.admit(tick, probe.share(), period)
         if why is not None:
             refusals.append(why)
         return True  # keep measuring
@@ -82,16 +85,20 @@ def timing_test(loaded: LoadedScenario, duration_s: float, report: CheckReport,
         simulator.AdvanceTo(offset + (n + 1) * period)
 
     realtime = claim_realtime(s.rig.realtime)
+    probe = TickProbe()
     try:
         stats = run_realtime(step, period, duration_s, clock=clock, admit=admit)
     finally:
+        probe.close()
         realtime.release()
     late = policy.report(0.0)
+    causes = ", ".join(f"{k} {v}" for k, v in late["late_causes"].items() if v) or "none late"
     report.timing += [
         ("rate", f"{s.controller.rate_hz:g} Hz for {duration_s:g} s: {stats.ticks} ticks"),
         ("late ticks", f"{stats.late_ticks} (slots skipped {stats.skipped_ticks}); most in "
                        f"{s.rig.late_window_s:g} s: {late['late_window']['most_late_in_window']} "
                        f"of {s.rig.late_ticks_allowed} allowed"),
+        ("late ticks by cause", causes),
         ("lateness", f"p99 {1e3 * stats.late_p99_s:.2f} ms, worst {1e3 * stats.late_max_s:.2f} "
                      "ms"),
         ("tick latency", f"p50 {1e3 * stats.latency_p50_s:.2f} ms, p99 "

@@ -61,6 +61,11 @@ def print_timing(summary: dict) -> None:
               f"ms; data age at a command worst {late['data_age']['worst_ms']} of "
               f"{late['data_age']['limit_ms']} ms; late ticks in {window['window_s']:g} s at "
               f"most {window['most_late_in_window']} of {window['late_ticks_allowed']} allowed")
+        causes = {k: v for k, v in late.get("late_causes", {}).items() if v}
+        if causes:
+            print("late ticks by cause: " + ", ".join(f"{k} {v}" for k, v in causes.items())
+                  + " (vm: the hypervisor's steal; machine: other processes; threads: the "
+                  "session's own; step: its own work)")
     if rig.get("realtime"):
         rt = rig["realtime"]
         print(f"real time: scheduling {rt['scheduling']}; memory {rt['memory']}; {rt['cpu']}")

@@ -12,6 +12,7 @@ import ctypes.util
 import os
 import resource
 from dataclasses import dataclass, field
+from pathlib import Path
 
 FIFO_PRIORITY = 50  # the middle of Linux's 1–99: above every ordinary process, below the kernel's
 EMULATED_DEVICE_PRIORITY = 40  # an emulated device's thread: above ordinary work, below the loop
@@ -103,12 +104,35 @@ def hold_fifo(priority: int) -> str:
     return f"SCHED_FIFO priority {priority}" if why is None else f"ordinary ({why})"
 
 
+CAP_IPC_LOCK = 14  # Linux's capability to lock memory beyond RLIMIT_MEMLOCK (capability.h)
+
+
+def may_lock_all(status: str, memlock_soft: int) -> bool:
+    """Whether mlockall of the whole process can succeed: the memory-lock limit is unlimited,
+    or the process holds CAP_IPC_LOCK (bit 14 of `CapEff` in /proc/self/status's text
+    `status`), which Linux exempts from the limit. (Locking under a finite limit would make
+    every later allocation past it fail.)"""
+    if memlock_soft == resource.RLIM_INFINITY:
+        return True
+    for line in status.splitlines():
+        if line.startswith("CapEff:"):
+            return bool(int(line.split()[1], 16) >> CAP_IPC_LOCK & 1)
+    return False
+
+
 def _lock_memory(rt: Realtime) -> str:
-    """mlockall where the memory-lock limit allows the whole process; why not, otherwise."""
+    """mlockall where the memory-lock limit (or CAP_IPC_LOCK) allows the whole process; why
+    not, otherwise. Locked, the loop's memory is never paged out (a page read back from the
+    disk in a tick makes it late: the kernel's proactive reclaim pages out memory not used for
+    a while)."""
     soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
-    if soft != resource.RLIM_INFINITY:
+    try:
+        status = Path("/proc/self/status").read_text()
+    except OSError:
+        status = ""
+    if not may_lock_all(status, soft):
         return (f"not locked (the memory-lock limit is {soft // 2**20} MiB, less than the "
-                "process; raise memlock in /etc/security/limits.conf)")
+                "process; raise memlock in /etc/security/limits.conf or grant CAP_IPC_LOCK)")
     libc = _libc()
     if libc is None:
         return "not locked (no C library found)"

@@ -26,6 +26,7 @@ from hapc_drake.results.tables import (
 from hapc_drake.results.ticks_csv import controller_columns, ticks_from_csv
 from hapc_drake.rig.recorder import IncrementalCsv
 from hapc_drake.rig.runner import LATE_AFTER_S
+from hapc_drake.rig.tick_probe import UNKNOWN, TickShare
 
 # The controller's outputs and the station's a tick row is made of.
 CONTROLLER_SIGNALS = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
@@ -38,7 +39,8 @@ REPORT_FIELDS = ("time", "q", "err", "exo_torque", "pulse_width", "activation", 
 
 def rig_columns(channels: list[str]) -> list[str]:
     """The columns a session adds after those of `hapc simulate`'s ticks.csv."""
-    return (["tick", "late_ms", "skipped_before", "latency_ms", "data_age_ms"]
+    return (["tick", "late_ms", "skipped_before", "latency_ms", "data_age_ms", "gap_ms",
+             "cpu_ms", "runqueue_ms", "threads_ms", "steal_ms", "major_faults", "late_cause"]
             + [f"exo_torque_sent_{j}" for j in JOINT_NAMES]
             + [f"exo_torque_measured_{j}" for j in JOINT_NAMES]
             + [f"pw_delivered_{m}" for m in channels]
@@ -63,9 +65,11 @@ class SessionRecorder:
         self.rows = 0
 
     def append(self, time_s: float, signals: dict[str, np.ndarray], timing, fault,
-               data_age_s: float) -> None:
-        """One tick: the logged ports' values (1-D each), the runner's timing, the fault and
-        the age (s) of the exo data behind the torque set-points this tick sent."""
+               data_age_s: float, share: TickShare = UNKNOWN,
+               late_cause: str | None = None) -> None:
+        """One tick: the logged ports' values (1-D each), the runner's timing, the fault, the
+        age (s) of the exo data behind the torque set-points this tick sent, where the loop's
+        time went since the tick before and, for a late tick, its cause."""
         rows = {name: np.asarray(v, dtype=float)[None, :] for name, v in signals.items()}
         t = ticks_from_signals(np.array([time_s]), rows, self._k)
         header, columns = tick_table(t, self._channels)
@@ -74,7 +78,9 @@ class SessionRecorder:
                                              header + rig_columns(self._channels))
         values = [c[0].item() if isinstance(c[0], np.generic) else c[0] for c in columns]
         values += [timing.n, 1e3 * timing.late_s, timing.skipped_before, 1e3 * timing.latency_s,
-                   1e3 * data_age_s]
+                   1e3 * data_age_s, 1e3 * timing.gap_s, 1e3 * share.own_cpu_s,
+                   1e3 * share.runqueue_s, 1e3 * share.threads_s, 1e3 * share.steal_s,
+                   share.major_faults, late_cause or ""]
         values += list(signals["rig.exo_torque_sent"]) + list(signals["exo.torque_measured"])
         values += list(signals["fes.delivered"])
         values += (list(t.stiffness[0]) + list(t.rms_exo[0]) + list(t.rms_fes[0])

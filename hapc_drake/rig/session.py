@@ -43,6 +43,7 @@ from hapc_drake.rig.runner import (
 )
 from hapc_drake.rig.safety import LATE_TICK
 from hapc_drake.rig.station import RigDevices, make_rig_station, open_devices
+from hapc_drake.rig.tick_probe import UNKNOWN, TickProbe
 
 STATUS_EVERY_S = 0.5       # the status line, redrawn on a terminal
 FULL_COLLECTIONS_HELD = 2**31 - 1  # gc's third threshold during the loop: no full collection
@@ -139,6 +140,34 @@ class HeldLoop:
         time.sleep(seconds + extra)
 
 
+class CollectorHold:
+    """Keeps the garbage collector's full collections out of the loop, as a context whose exit
+    puts the collector back. `hold()` takes everything built so far out of its view (a full
+    collection took 35 ms with Drake, numba and matplotlib loaded, seen 18 s into a session)
+    and holds off full collections: the objects made since (the emulators' history, the
+    recorder's) grow, and a full pass over them took 40–55 ms about 340 s into a session
+    (measured: 45 ms at 342.8 s). The young generations are still collected."""
+
+    def __init__(self) -> None:
+        self._thresholds: tuple[int, int, int] | None = None
+
+    def hold(self) -> None:
+        """Freeze what exists and hold off full collections until the exit."""
+        gc.collect()
+        gc.freeze()
+        self._thresholds = gc.get_threshold()
+        gc.set_threshold(self._thresholds[0], self._thresholds[1], FULL_COLLECTIONS_HELD)
+
+    def __enter__(self) -> CollectorHold:
+        return self
+
+    def __exit__(self, *_) -> None:
+        if self._thresholds is not None:
+            gc.set_threshold(*self._thresholds)
+            self._thresholds = None
+        gc.unfreeze()
+
+
 def assemble_rig(loaded: LoadedScenario, devices: RigDevices):
     """The rig station and the controller wired by port name, as for a simulation."""
     builder = DiagramBuilder()
@@ -219,10 +248,13 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
     loop = HeldLoop()
     realtime = None
     live = None
-    thresholds = None  # the collector's, restored after the loop
     # On a terminal one line redrawn with \r; in a log (CI, a pipe) a plain line now and then.
     status_every = STATUS_EVERY_S if tty else LOG_STATUS_EVERY_S
-    with stop_on_signals() as stop, shutdown_guard(devices.shutdown_steps()) as shutdown:
+    # The collector's hold is released after the shutdown (the with's last exit): the full
+    # collection it lets run, over a whole session's objects (over 150 ms after 10 minutes),
+    # must not delay the stimulator's Ll_stop acknowledgement.
+    with CollectorHold() as collector, stop_on_signals() as stop, \
+            shutdown_guard(devices.shutdown_steps()) as shutdown:
         try:
             out.mkdir(parents=True, exist_ok=True)
             write_inputs(out, loaded, "hapc rig")
@@ -239,18 +271,10 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                 live.start()
                 say(f"live view: {live.url}")
                 sys.stdout.flush()
-            # Everything built so far lives for the session: take it out of the collector's
-            # view, so a full collection (35 ms with Drake, numba and matplotlib loaded, seen
-            # at 18 s into a session) cannot stall a tick. Before the first exo reading: the
-            # collection itself takes that long.
-            gc.collect()
-            gc.freeze()
-            # ... and hold off full collections while the loop runs: the objects made since
-            # (the emulators' history, the recorder's) grow, and a full pass over them took
-            # 40–55 ms about 340 s into a session (measured: 45 ms at 342.8 s). The young
-            # generations are still collected.
-            thresholds = gc.get_threshold()
-            gc.set_threshold(thresholds[0], thresholds[1], FULL_COLLECTIONS_HELD)
+            # Before the first exo reading: locking the memory takes some 100 ms, the
+            # collection 35 ms, and the first tick's data must be fresh.
+            realtime = claim_realtime(s.rig.realtime)
+            collector.hold()
             simulator.Initialize()  # waits for the exoskeleton's first status cycle
             controller_context = controller.GetMyContextFromRoot(context)
             station_context = station.GetMyContextFromRoot(context)
@@ -262,8 +286,12 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             last_status = [-math.inf]
             last_run = [0]
 
+            probe: TickProbe | None = None  # opened in the loop's thread, just before it
+            shares = [UNKNOWN]  # where the time went since the tick before, for the recorder
+
             def admit(tick: TickStart) -> bool:
-                why = policy.admit(tick)
+                shares[0] = probe.share()
+                why = policy.admit(tick, shares[0], period)
                 if why is not None:
                     supervisor.trip(LATE_TICK, why, context.get_time())
                 return why is None and not supervisor.tripped
@@ -295,7 +323,8 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                 operator_stop(t)
                 supervisor.check(t, exo.age_s(), signals)
                 fault = fault_port.Eval(station_context)
-                recorder.append(t, signals, timing, fault, exo.last_sent_age_s)
+                recorder.append(t, signals, timing, fault, exo.last_sent_age_s, shares[0],
+                                policy.cause)
                 if live is not None:
                     publish(t, signals, fault)
                 while pending and pending[0].at_s <= t:
@@ -306,13 +335,13 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
                     sys.stderr.write(f"\r{status}   " if tty else f"{status}\n")
                     sys.stderr.flush()
 
-            realtime = claim_realtime(s.rig.realtime)
+            probe = TickProbe()
             try:
                 run_realtime(step, period, duration_s or s.duration_s,
                              should_stop=lambda: supervisor.tripped or stop(),
                              on_tick_end=tick_end, sleep=loop.sleep, stats=stats, admit=admit)
             finally:
-                realtime.release()
+                probe.close()
             operator_stop(context.get_time())  # a stop that came between ticks
             if supervisor.tripped:
                 fault = supervisor.watchdog.fault
@@ -324,9 +353,8 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
             ended, outcome = f"error: {type(err).__name__}: {err}", "fault"
             raise
         finally:
-            if thresholds is not None:
-                gc.set_threshold(*thresholds)
-            gc.unfreeze()
+            if realtime is not None:
+                realtime.release()
             if not quiet and tty:
                 sys.stderr.write("\n")  # ends the redrawn line
             if recorder is not None:

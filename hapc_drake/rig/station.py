@@ -81,7 +81,8 @@ def open_devices(loaded: LoadedScenario, emulate: set[str] | None = None,
 
             pulses = DeliveredPulses(device_channels(loaded),
                                      hold_s=1.5 / s.controller.stim_frequency_hz)
-            emulator, port = emulate_on_pty(on_pulse=pulses.on_pulse)
+            emulator, port = emulate_on_pty(on_pulse=pulses.on_pulse, fifo_priority=(
+                EMULATED_DEVICE_PRIORITY if rig.realtime else None))
             closers.append(emulator.close)
             emulated["stimulator"] = emulator
         caps = [loaded.subject.muscles[c].pw_cap_us for c in s.channels] or [1.0]

@@ -62,6 +62,7 @@ from hapc_drake.rig.codecs.sciencemode3 import (
     encode,
     error_answer,
 )
+from hapc_drake.rig.realtime import hold_fifo
 from hapc_drake.rig.transports.byte_stream import (
     ByteStream,
     FdStream,
@@ -116,9 +117,13 @@ class RehaMove3Emulator:
         seed: int = 0,
         received_log_size: int = 10_000,
         start: bool = True,
+        fifo_priority: int | None = None,
     ) -> None:
-        """Serve ``stream`` (a ByteStream); starts the thread unless ``start`` is False."""
+        """Serve ``stream`` (a ByteStream); starts the thread unless ``start`` is False.
+        ``fifo_priority``: run the thread under SCHED_FIFO at that priority where the OS allows
+        (a device answers on hardware of its own, whatever else the computer is doing)."""
         self._stream = stream
+        self._fifo_priority = fifo_priority
         self.init_ack_delay_s = init_ack_delay_s
         self.stop_ack_delay_s = stop_ack_delay_s
         self.pulse_ack_latency_s = pulse_ack_latency_s
@@ -262,6 +267,8 @@ class RehaMove3Emulator:
 
     def _run(self) -> None:
         """Read, answer, run due events, until closed or the link dies."""
+        if self._fifo_priority is not None:
+            hold_fifo(self._fifo_priority)
         try:
             while not self._stop_event.is_set():
                 data = self._stream.read(4096, self._idle_wait())

@@ -35,7 +35,27 @@ from hapc_drake.ports import JOINTS_OF_LEG, LEGS
 from hapc_drake.rig.view.readout import readout_html, tagged
 from hapc_drake.rig.view.snapshot import Frame
 
-UPDATE_MS = 100  # the document's periodic callback: ≥ 10 updates/s
+UPDATE_MS = 80  # the document's periodic callback: 12.5/s, so ≥ 10/s reach the page (at 100 ms
+#                 Tornado's late callbacks, skipped, left 9.4/s with a browser beside the session)
+TEXT_CHANGES_JS = """([cls, ms]) => new Promise(done => {
+    const find = root => {
+        const hit = root.querySelector("." + cls);
+        if (hit) return hit;
+        for (const el of root.querySelectorAll("*")) {
+            const inner = el.shadowRoot && find(el.shadowRoot);
+            if (inner) return inner;
+        }
+        return null;
+    };
+    const text = () => { const el = find(document); return el ? el.textContent : ""; };
+    let last = text(), n = 0;
+    const poll = setInterval(() => { const t = text(); if (t !== last) { n++; last = t; } }, 5);
+    setTimeout(() => { clearInterval(poll); done(n); }, ms);
+})"""
+"""For a browser showing the page (playwright: `page.evaluate(TEXT_CHANGES_JS, [css_class, ms])`):
+how often the text of the span of that class changed within `ms`, polled every 5 ms (Bokeh may
+replace the span: found afresh each time, inside its shadow roots). The update rate as it
+reaches the page, for the tests and benchmarks/live_view_cost.py."""
 RANGE_MARGIN_DEG = 12.0  # the leg plots' axes: the path's extent ± the FES band and this
 LEGEND_ROOM_DEG = 24.0  # and this much more on the left, where the legend stands clear
 BAND_COLOURS = {"fes": "#fde0b6", "dead": "#c8ecc9"}  # FES band (orange), dead band (green)
