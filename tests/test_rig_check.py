@@ -1,6 +1,8 @@
 """`hapc rig check`: the pre-session check on emulated devices, on devices that are not there,
 and its caps in words against hand-derived charges."""
 
+import re
+
 from hapc_drake.cli.main import main
 from hapc_drake.config.scenario import load_scenario
 from hapc_drake.rig.check import CheckReport, safety_caps
@@ -35,6 +37,9 @@ def test_check_on_emulated_devices(capsys):
     for section in ("timing:", "devices:", "safety caps:"):
         assert section in lines
     assert "  rate: 100 Hz for 1 s: " in out
+    causes = next(ln for ln in lines if ln.startswith("  late ticks by cause: "))
+    assert causes == "  late ticks by cause: none late" or re.fullmatch(
+        r"  late ticks by cause: (paging|vm|machine|threads|step|unexplained) \d+(, .+)?", causes)
     assert "RehaMove3 (emulated): a pseudo-terminal: version " in out and "battery 100 %" in out
     assert "Exo-H3 (emulated): virtual (emulated): status every 10 ms, battery 24.0 V" in out
     verdict = lines[-1]

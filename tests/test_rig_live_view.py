@@ -372,10 +372,10 @@ def test_the_page_changes_stops_and_says_how_the_session_ended(rig, browser):
 
 @pytest.fixture(scope="module")
 def session_folder(tmp_path_factory) -> Path:
-    """A 3 s emulated rig session's folder."""
+    """A 3 s emulated rig session's folder (a stall of this machine must not end it)."""
     out = tmp_path_factory.mktemp("live_view") / "session"
-    code = main(["rig", "rig_emulated", "--duration", "3", "--out", str(out), "--quiet",
-                 "--no-animation"])
+    code = main(["rig", str(tolerant_rig_scenario(out.parent)), "--duration", "3", "--out",
+                 str(out), "--quiet", "--no-animation"])
     summary = out / "summary.json"
     assert code == 0, summary.read_text() if summary.is_file() else "no summary.json"
     return out
