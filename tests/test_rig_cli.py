@@ -4,6 +4,7 @@ summary and figures from what is left; bad input is refused before anything open
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -26,10 +27,12 @@ def rows_in(path: Path) -> int:
 
 
 def start(out: Path) -> subprocess.Popen:
+    """`hapc rig` in a process group of its own (with the simulated legs' process), as a
+    terminal starts a command."""
     scenario = tolerant_rig_scenario(out.parent)
     return subprocess.Popen([*HAPC, "rig", str(scenario), "--duration", "60", "--out",
                              str(out), "--quiet", "--no-view"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
 def wait_for_rows(out: Path, rows: int, process: subprocess.Popen, timeout_s: float = 60.0):
@@ -45,9 +48,10 @@ def test_a_stop_signal_ends_the_session_cleanly(tmp_path, signum):
     out = tmp_path / "session"
     process = start(out)
     wait_for_rows(out, 150, process)
-    process.send_signal(signum)
+    os.killpg(process.pid, signum)  # the whole group, as a terminal's Ctrl-C
     stdout, stderr = process.communicate(timeout=30)
     assert process.returncode == 3, stderr  # the operator's stop
+    assert "Traceback" not in stderr  # nor from the simulated legs' process
     summary = json.loads((out / "summary.json").read_text())
     rig = summary["rig"]
     assert rig["ended"].startswith("safe state after operator_stop: operator stop (")
@@ -111,12 +115,26 @@ def test_sigkill_loses_at_most_the_last_second_and_report_remakes_the_rest(tmp_p
     (["--inject", "exo-silence@-1"], "SECONDS >= 0"),
     (["--duration", "-3"], "argument --duration: must be a finite number in [0.1, 86400] s"),
     (["--emulate", "stimulator", "--inject", "exo-silence@1"], "needs an emulated exo"),
+    (["--inject", "electrode:4@1"], "--inject electrode:4: the scenario has 4 channels "
+                                    "(electrode:0 to electrode:3)"),
+    (["--stimulator-port", "/dev/ttyUSB0"], "--stimulator-port: the stimulator is emulated "
+     "(the scenario's rig.emulate), so it would not be used; drop it, or emulate only the exo "
+     "(--emulate exo)"),
+    (["--emulate", "--can-channel", "can0"], "--can-channel: the exo is emulated (--emulate)"),
+    (["--emulate", "exo", "--can-channel", "can0"], "--can-channel: the exo is emulated"),
 ])
 def test_bad_arguments_are_refused_before_anything_opens(tmp_path, capsys, args, message):
     out = tmp_path / "never"
     assert main(["rig", "rig_emulated", "--out", str(out), *args]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("flag", [["--inject", "stall:5@1"], ["--out", "x"], ["--force"],
+                                  ["--quiet"], ["--no-view"], ["--no-animation"]])
+def test_check_refuses_the_flags_of_a_session(capsys, flag):
+    assert main(["rig", "check", "rig_emulated", *flag]) == 2
+    assert f"{flag[0]}: hapc rig check runs no session" in capsys.readouterr().err
 
 
 def test_a_bad_rig_block_names_the_file_and_field(tmp_path, capsys):

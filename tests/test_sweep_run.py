@@ -6,6 +6,7 @@ import csv
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -109,6 +110,28 @@ def test_a_failing_case_is_recorded_and_the_others_go_on(tmp_path):
     assert all(by_case[c].summary is not None for c in ("c0001", "c0003", "c0004"))
     assert (tmp_path / "c0004" / "ticks.csv").is_file()  # --keep-results wrote the folder
     assert (tmp_path / "c0004" / "animation.html").is_file()  # the whole folder
+
+
+def test_ctrl_c_at_the_terminal_stops_the_sweep_without_a_worker_traceback(tmp_path):
+    # A terminal's Ctrl-C reaches the whole process group: the workers as well as hapc.
+    spec = tmp_path / "long.yaml"
+    spec.write_text(SPEC.replace("duration_s: 3", "duration_s: 60"))
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "hapc_drake.cli", "sweep", str(spec),
+                                "--out", str(out), "--workers", "2"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        for line in process.stderr:  # the progress line: the workers are running cases
+            if line.lstrip().startswith("cases "):
+                break
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "interrupted" in err and (out / INCOMPLETE).exists()
 
 
 def _free_port() -> int:

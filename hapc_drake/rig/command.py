@@ -35,9 +35,27 @@ animation_command.VIEW_REPLAY = _replay_view
 
 
 def _emulated(args: argparse.Namespace, scenario_default: list[str]) -> set[str]:
-    if args.emulate is None:
-        return set(scenario_default)
-    return {"exo", "stimulator"} if args.emulate == "both" else {args.emulate}
+    """The devices to emulate: `--emulate`'s, else the scenario's `rig.emulate`; a device flag
+    the emulation would ignore is refused (UsageError)."""
+    emulate = set(scenario_default) if args.emulate is None else (
+        {"exo", "stimulator"} if args.emulate == "both" else {args.emulate})
+    for flag, value, device in (("--stimulator-port", args.stimulator_port, "stimulator"),
+                                ("--can-channel", args.can_channel, "exo")):
+        if value is not None and device in emulate:
+            other = "exo" if device == "stimulator" else "stimulator"
+            why = "--emulate" if args.emulate is not None else "the scenario's rig.emulate"
+            raise UsageError(f"{flag}: the {device} is emulated ({why}), so it would not be "
+                             f"used; drop it, or emulate only the {other} (--emulate {other})")
+    return emulate
+
+
+def _refuse_missing_channels(injections: tuple[Injection, ...], channels: list[str]) -> None:
+    """An electrode fault must name one of the scenario's channels (UsageError otherwise)."""
+    for injection in injections:
+        if injection.kind == "electrode" and injection.channel >= len(channels):
+            raise UsageError(f"--inject electrode:{injection.channel}: the scenario has "
+                             f"{len(channels)} channels (electrode:0 to "
+                             f"electrode:{len(channels) - 1})")
 
 
 EXIT_CODES = {"completed": 0, "operator_stop": 3, "fault": 4}
@@ -81,6 +99,10 @@ def print_timing(summary: dict) -> None:
 
 
 CHECK_DURATION_S = 10.0  # `hapc rig check`'s default timing test
+CHECK_IGNORES = (("--inject", lambda a: bool(a.inject)), ("--out", lambda a: a.out is not None),
+                 ("--force", lambda a: a.force), ("--quiet", lambda a: a.quiet),
+                 ("--no-view", lambda a: not a.view), ("--no-animation", lambda a: not a.animation))
+"""The session's flags `hapc rig check` would ignore: (flag, whether it was given)."""
 SHOWN_CHARS = 80  # of a bad argument, in its error
 
 
@@ -89,6 +111,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     from hapc_drake.config.scenario import load_scenario, validate_rig
     from hapc_drake.rig.check import run_check
 
+    for flag, given in CHECK_IGNORES:
+        if given(args):
+            raise UsageError(f"{flag}: hapc rig check runs no session (it injects nothing, "
+                             "writes no folder and serves no view), so it does not take it")
     loaded = load_scenario(args.check_scenario or "rig", args.subject)
     validate_rig(loaded.scenario, loaded.scenario_file, loaded.subject)
     emulate = _emulated(args, loaded.scenario.rig.emulate)
@@ -118,6 +144,7 @@ def cmd_rig(args: argparse.Namespace) -> int:
     except ValueError as err:
         raise UsageError(str(err)) from None
     emulate = _emulated(args, loaded.scenario.rig.emulate)
+    _refuse_missing_channels(injections, loaded.scenario.channels)
     for injection in injections:
         device = INJECTABLE[injection.kind][0]
         if device is not None and device not in emulate:

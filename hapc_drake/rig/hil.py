@@ -8,6 +8,7 @@ and then) holds only that process, never the controller's tick or the emulator's
 
 import contextlib
 import multiprocessing
+import signal
 import threading
 import time
 
@@ -17,6 +18,7 @@ from pydrake.systems.analysis import Simulator
 from hapc_drake.body.plant import apply_integrator
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.rig.emulators.exo_h3 import LegsState
+from hapc_drake.rig.runner import STOP_SIGNALS
 from hapc_drake.sim.human import HUMAN_STATE
 from hapc_drake.sim.station import make_sim_station, start_on_intention
 
@@ -92,7 +94,12 @@ WARM_UP_STEPS = 50
 
 
 def _legs_worker(connection, loaded: LoadedScenario) -> None:
-    """The legs process: build the simulated subject, then answer step requests until None."""
+    """The legs process: build the simulated subject, then answer step requests until None
+    (or until the session's end of the pipe closes). Stop signals are the session's to handle:
+    a terminal's Ctrl-C reaches the whole process group, and the session ends this process
+    through the pipe after its own shutdown."""
+    for stop in STOP_SIGNALS:
+        signal.signal(stop, signal.SIG_IGN)
     legs = SimulatedLegs(loaded)
     start = legs.step(np.zeros(4), 1e-3)
     # Pay every first-time cost (kernel caches, solver set-up) before the session starts, on a
@@ -101,9 +108,10 @@ def _legs_worker(connection, loaded: LoadedScenario) -> None:
     for _ in range(WARM_UP_STEPS):
         warm.step(np.zeros(4), 0.01)
     connection.send(start)  # ready, with the starting state
-    while (request := connection.recv()) is not None:
-        torque, widths, dt = request
-        connection.send(legs.step(torque, dt, widths))
+    with contextlib.suppress(EOFError, OSError):  # the session is gone: end quietly
+        while (request := connection.recv()) is not None:
+            torque, widths, dt = request
+            connection.send(legs.step(torque, dt, widths))
 
 
 class LegsProcess:

@@ -3,8 +3,10 @@ or any running scheduler (`dask scheduler`, dask-jobqueue, Kubernetes) by addres
 imports Drake and loads the compiled kernels once and then runs many cases; each case travels
 as its resolved scenario and comes back as its small summary (the logs stay in the worker)."""
 
+import contextlib
 import logging
 import os
+import signal
 import time
 import traceback
 import uuid
@@ -86,7 +88,25 @@ def connect(scheduler: str | None, workers: int | None) -> Cluster:
     n = workers or len(os.sched_getaffinity(0))
     local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=None, silence_logs=logging.ERROR)
-    return Cluster(Client(local), local, n)
+    client = Client(local)
+    client.register_plugin(_ctrl_c_is_the_sweeps())
+    return Cluster(client, local, n)
+
+
+def _ctrl_c_is_the_sweeps():
+    """A worker plugin for the embedded cluster's workers: they ignore SIGINT. A terminal's
+    Ctrl-C reaches the whole process group; the sweep handles it (it stops, keeps what is done,
+    closes the cluster), and each worker would otherwise print a KeyboardInterrupt traceback."""
+    from distributed import WorkerPlugin
+
+    class IgnoreCtrlC(WorkerPlugin):
+        name = "hapc-ignore-ctrl-c"
+
+        def setup(self, worker) -> None:
+            with contextlib.suppress(ValueError):  # not the worker's main thread: leave it
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    return IgnoreCtrlC()
 
 
 def run_cases(cluster: Cluster, cases: list[tuple[str, LoadedScenario, str | None]],
