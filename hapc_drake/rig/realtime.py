@@ -123,8 +123,7 @@ def may_lock_all(status: str, memlock_soft: int) -> bool:
 def _lock_memory(rt: Realtime) -> str:
     """mlockall where the memory-lock limit (or CAP_IPC_LOCK) allows the whole process; why
     not, otherwise. Locked, the loop's memory is never paged out (a page read back from the
-    disk in a tick makes it late: the kernel's proactive reclaim pages out memory not used for
-    a while)."""
+    disk in a tick would make it late: `paging`)."""
     soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
     try:
         status = Path("/proc/self/status").read_text()
