@@ -9,11 +9,10 @@ run queue, ...), and the longest interval between two ticks is set against the E
 """
 
 import sys
-import time
 from collections import Counter
 
 from hapc_drake.rig.lateness import LATE_CAUSES, late_cause
-from hapc_drake.rig.runner import LATE_AFTER_S, TickStart, sleep_until
+from hapc_drake.rig.runner import TickStart, run_realtime
 from hapc_drake.rig.tick_probe import TickProbe
 
 PERIOD_S = 0.01
@@ -22,33 +21,31 @@ STALL_APART_S = 0.015  # late ticks closer than this are one stall
 
 
 def main(seconds: float) -> int:
-    """Print the ticks that started more than 5 ms late with their causes; exit 1 if there
+    """Print the late ticks (as the session counts them) with their causes; exit 1 if there
     were any."""
     probe = TickProbe()
-    t0 = time.monotonic()
-    late, causes, longest, previous = [], Counter(), 0.0, None
-    for n in range(int(seconds / PERIOD_S)):
-        due = t0 + n * PERIOD_S
-        sleep_until(due)
-        start = time.monotonic()
-        gap = 0.0 if previous is None else start - previous
-        previous, longest = start, max(longest, gap)
+    late, causes = [], Counter()
+
+    def admit(tick: TickStart) -> bool:
         share = probe.share()
-        tick = TickStart(n, due, start, start - due, gap, 0)
-        if tick.late_s > LATE_AFTER_S:
-            cause = late_cause(tick, share, PERIOD_S)
+        cause = late_cause(tick, share, PERIOD_S)
+        if cause is not None:
             causes[cause] += 1
-            late.append((n * PERIOD_S, tick.late_s, cause, share.steal_s))
+            late.append((tick.due_s, tick.late_s, cause, share.steal_s))
+        return True
+
+    stats = run_realtime(lambda n, t: None, PERIOD_S, seconds, admit=admit)
     probe.close()
+    longest = max(stats.gap_s, default=0.0)
+    t0 = stats.due_s[0] if stats.ticks else 0.0  # the first slot's due time: session time 0
     stalls = [row for i, row in enumerate(late)
               if i == 0 or row[0] - late[i - 1][0] > STALL_APART_S]
-    print(f"{int(seconds / PERIOD_S)} ticks at 100 Hz: {len(late)} started more than "
-          f"{1e3 * LATE_AFTER_S:g} ms late, in {len(stalls)} stall(s); by cause: "
-          + (", ".join(f"{c} {causes[c]}" for c in LATE_CAUSES if causes[c]) or "none")
-          + f"; longest interval between ticks {1e3 * longest:.1f} ms (the Exo-H3 link allows "
-          f"{1e3 * EXO_LINK_S:g})"
-          + "".join(f"\n  at {t:.2f} s: {1e3 * d:.1f} ms late ({c}, steal {1e3 * s:.0f} ms)"
-                    for t, d, c, s in stalls))
+    by_cause = ", ".join(f"{c} {causes[c]}" for c in LATE_CAUSES if causes[c]) or "none"
+    print(f"{stats.ticks} ticks at 100 Hz ({stats.skipped_ticks} slots skipped): {len(late)} "
+          f"late, in {len(stalls)} stall(s); by cause: {by_cause}; longest interval between "
+          f"ticks {1e3 * longest:.1f} ms (the Exo-H3 link allows {1e3 * EXO_LINK_S:g})")
+    for t, d, c, steal in stalls:
+        print(f"  at {t - t0:.2f} s: {1e3 * d:.1f} ms late ({c}, steal {1e3 * steal:.0f} ms)")
     return 1 if late else 0
 
 

@@ -10,17 +10,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
 
 from hapc_drake import ceilings
 from hapc_drake.config.scenario import LoadedScenario
-from hapc_drake.controller import make_controller
-from hapc_drake.controller.reference_path import default_path
-from hapc_drake.ports import N_JOINTS
+from hapc_drake.rig.drivers.exo_h3 import FIRST_READING_TIMEOUT_S
 from hapc_drake.rig.lateness import LatenessPolicy, budgets_for
 from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.runner import RunStats, TickStart, run_realtime
 from hapc_drake.rig.safety import H3_TORQUE_LIMIT_NM, RM3_LL_MAX_POINT_US
+from hapc_drake.rig.session import idle_controller
 from hapc_drake.rig.station import open_devices
 from hapc_drake.rig.tick_probe import TickProbe
 
@@ -61,13 +59,8 @@ def timing_test(loaded: LoadedScenario, duration_s: float, report: CheckReport,
     it would have refused rather than stopping)."""
     s = loaded.scenario
     period = 1.0 / s.controller.rate_hz
-    controller = make_controller(loaded)
-    simulator = Simulator(controller)
+    simulator = idle_controller(loaded)  # compiled kernels loaded before the clock starts
     context = simulator.get_mutable_context()
-    start = default_path().points[0]
-    controller.GetInputPort("joint.position").FixValue(context, np.concatenate([start, start]))
-    controller.GetInputPort("joint.velocity").FixValue(context, np.zeros(N_JOINTS))
-    simulator.AdvanceTo(3 * period)  # compiled kernels loaded before the clock starts
     policy = LatenessPolicy(budgets_for(s.rig))
     refusals: list[str] = []
 
@@ -140,7 +133,7 @@ def device_check(loaded: LoadedScenario, emulate: set[str], stimulator_port: str
         except Exception as err:
             report.devices.append((f"RehaMove3{tag['stimulator']}", f"not answering: {err}"))
             report.problems.append("the RehaMove3 does not answer")
-        reading = _first_reading(devices.exo)
+        reading = devices.exo.wait_for_reading(FIRST_READING_TIMEOUT_S)
         bus = "virtual (emulated)" if "exo" in emulated else \
             f"{rig.exo.interface} {can_channel or rig.exo.channel}"
         if reading is None:
@@ -157,17 +150,6 @@ def device_check(loaded: LoadedScenario, emulate: set[str], stimulator_port: str
                 stop()
             except Exception as err:
                 report.problems.append(f"shutting the devices down: {str(err)[:SHOWN_CHARS]}")
-
-
-def _first_reading(link, timeout_s: float = 1.0):
-    """The exoskeleton's first complete status cycle, or None within `timeout_s`."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        reading = link.poll()
-        if reading is not None:
-            return reading
-        time.sleep(0.002)
-    return None
 
 
 def safety_caps(loaded: LoadedScenario, report: CheckReport) -> None:

@@ -19,6 +19,7 @@ from hapc_drake.cli.common import (
     subject_argument,
 )
 from hapc_drake.cli.numbers import number
+from hapc_drake.rig.lateness import LATE_CAUSES
 from hapc_drake.rig.session import INJECTABLE, Injection
 
 EMULATE_CHOICES = ("both", "exo", "stimulator")
@@ -82,8 +83,7 @@ def print_timing(summary: dict) -> None:
         causes = {k: v for k, v in late.get("late_causes", {}).items() if v}
         if causes:
             print("late ticks by cause: " + ", ".join(f"{k} {v}" for k, v in causes.items())
-                  + " (vm: the hypervisor's steal; machine: other processes; threads: the "
-                  "session's own; step: its own work)")
+                  + " (" + "; ".join(f"{k}: {LATE_CAUSES[k]}" for k in causes) + ")")
     if rig.get("realtime"):
         rt = rig["realtime"]
         print(f"real time: scheduling {rt['scheduling']}; memory {rt['memory']}; {rt['cpu']}")

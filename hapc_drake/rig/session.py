@@ -177,9 +177,14 @@ def assemble_rig(loaded: LoadedScenario, devices: RigDevices):
     return builder.Build(), station, controller
 
 
-def warm_up(loaded: LoadedScenario) -> None:
-    """Run a throwaway copy of the controller for a few ticks, so that the first real tick
-    does not pay for loading the compiled kernels (a missed deadline otherwise)."""
+WARM_UP_TICKS = 3  # the idle controller's ticks before the session's (or the check's) clock
+
+
+def idle_controller(loaded: LoadedScenario) -> Simulator:
+    """A copy of the controller alone, its joints held at the path's start, run for a few
+    ticks: the compiled kernels are loaded, so the next tick pays no first-time cost. The
+    session runs one before its first real tick (a late tick otherwise); `hapc rig check`
+    times its ticks."""
     from hapc_drake.controller.reference_path import default_path
 
     controller = make_controller(loaded)
@@ -188,7 +193,8 @@ def warm_up(loaded: LoadedScenario) -> None:
     context = simulator.get_mutable_context()
     controller.GetInputPort("joint.position").FixValue(context, np.concatenate([start, start]))
     controller.GetInputPort("joint.velocity").FixValue(context, np.zeros(N_JOINTS))
-    simulator.AdvanceTo(3.0 / loaded.scenario.controller.rate_hz)
+    simulator.AdvanceTo(WARM_UP_TICKS / loaded.scenario.controller.rate_hz)
+    return simulator
 
 
 def _status(t: float, signals: dict, stats: RunStats, fault) -> str:
@@ -258,7 +264,7 @@ def run_session(loaded: LoadedScenario, out: Path, *, emulate: set[str] | None =
         try:
             out.mkdir(parents=True, exist_ok=True)
             write_inputs(out, loaded, "hapc rig")
-            warm_up(loaded)
+            idle_controller(loaded)  # the kernels loaded before the first real tick
             diagram, station, controller = assemble_rig(loaded, devices)
             exo = station.GetSubsystemByName("exo_h3")
             simulator = Simulator(diagram)

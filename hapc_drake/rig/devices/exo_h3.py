@@ -189,6 +189,18 @@ class ExoH3Link:
             self._latest = _with_errors(self._latest, (), 0)
         return self._latest
 
+    def wait_for_reading(self, timeout_s: float, poll_every_s: float = 0.001
+                         ) -> ExoReading | None:
+        """Poll until a complete status cycle has come (returned) or `timeout_s` has passed
+        on the link's clock (None)."""
+        deadline = self._clock() + timeout_s
+        while self._clock() < deadline:
+            reading = self.poll()
+            if reading is not None:
+                return reading
+            time.sleep(poll_every_s)
+        return None
+
     def is_stale(self, now: float, limit_s: float = DEFAULT_STALE_LIMIT_S) -> bool:
         """True when no complete cycle has been seen within `limit_s` before `now` (or ever).
 

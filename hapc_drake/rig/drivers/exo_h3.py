@@ -62,13 +62,10 @@ class ExoH3(LeafSystem):
 
     def _first_reading(self, context, discrete_state) -> None:
         """Wait for the first status cycle, so the controller's first tick sees real joints."""
-        deadline = self._clock() + FIRST_READING_TIMEOUT_S
-        while self._clock() < deadline:
-            reading = self.link.poll()
-            if reading is not None:
-                self._take(reading, discrete_state)
-                return
-            time.sleep(0.001)
+        reading = self.link.wait_for_reading(FIRST_READING_TIMEOUT_S)
+        if reading is not None:
+            self._take(reading, discrete_state)
+            return
         self._supervisor.trip(TRANSPORT_ERROR, "the Exo-H3 sent no status cycle within "
                               f"{FIRST_READING_TIMEOUT_S:g} s of the start", context.get_time())
 
