@@ -20,6 +20,20 @@ from hapc_drake.config.limits import Bound
 T = TypeVar("T")
 
 
+SHORT_CHARS = 60  # at most this much of an offending value goes into a message
+
+
+def short(value: Any, limit: int = SHORT_CHARS) -> str:
+    """A value as a message may quote it: its repr, cut to `limit` characters with its length
+    said (a message never carries a whole file or a megabyte of YAML)."""
+    if isinstance(value, (list, tuple, dict, set)) and len(value) > limit:
+        return f"<{type(value).__name__} of {len(value)} items>"
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}… ({len(text)} characters)"
+
+
 class ConfigError(ValueError):
     """A scenario or subject file that cannot be used; the message names file, field, allowed."""
 
@@ -161,14 +175,15 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
         return
     if origin is list:
         if not isinstance(raw, list):
-            raise ConfigError(file, path, f"must be a list of {_name(args[0])} (got {raw!r})")
+            raise ConfigError(file, path,
+                              f"must be a list of {_name(args[0])} (got {short(raw)})")
         for i, item in enumerate(raw):
             _check_keys(item, args[0], f"{path}[{i}]", file)
         return
     if origin is dict:
         if not isinstance(raw, dict):
             raise ConfigError(file, path, f"must be a mapping of names to {_name(args[1])} "
-                              f"(got {raw!r})")
+                              f"(got {short(raw)})")
         for key, item in raw.items():
             _check_keys(item, args[1], f"{path}.{key}" if path else str(key), file)
         return
@@ -176,20 +191,20 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
         try:  # YAML 1.1 reads 1e-4 (no dot) as a string; the typed loader reads it as a number
             raw = float(raw)
         except ValueError:
-            raise ConfigError(file, path, f"must be a number (got {raw!r})") from None
+            raise ConfigError(file, path, f"must be a number (got {short(raw)})") from None
     if schema in (float, int, str, bool):
         allowed = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}[schema]
         if isinstance(raw, bool) and schema is not bool or not isinstance(raw, allowed):
-            raise ConfigError(file, path, f"must be a {_name(schema)} (got {raw!r})")
+            raise ConfigError(file, path, f"must be a {_name(schema)} (got {short(raw)})")
         if isinstance(raw, float) and not math.isfinite(raw):
-            raise ConfigError(file, path, f"must be a finite number (got {raw!r})")
+            raise ConfigError(file, path, f"must be a finite number (got {short(raw)})")
         return
     cls = _dataclass_of(schema)
     if cls is None:
         return
     if not isinstance(raw, dict):
         raise ConfigError(file, path or "<top>",
-                          f"must be a mapping of {cls.__name__} fields (got {raw!r})")
+                          f"must be a mapping of {cls.__name__} fields (got {short(raw)})")
     hints = typing.get_type_hints(cls)
     for key, item in raw.items():
         where = f"{path}.{key}" if path else str(key)
@@ -232,7 +247,7 @@ class Checker:
         """Raise ConfigError naming file, field and what is allowed unless `ok`."""
         if not ok:
             where = f"{self.prefix}.{field}" if self.prefix else field
-            got = "" if value is None else f" (got {value!r})"
+            got = "" if value is None else f" (got {short(value)})"
             raise ConfigError(self.file, where, f"must be {allowed}{got}")
 
     def positive(self, obj: Any, *names: str) -> None:
