@@ -3,6 +3,7 @@ sweep, rig, report, plot, replay, bench, scenarios, protocol identify, identify,
 and turns their errors into one line and exit code 2."""
 
 import argparse
+import os
 import sys
 import typing
 
@@ -12,7 +13,7 @@ from hapc_drake.bench import command as bench_command
 from hapc_drake.cli.common import CommandError, UsageError
 from hapc_drake.comparison import command as comparison_command
 from hapc_drake.config import command as config_command
-from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.config.typed_yaml import ConfigError, clipped
 from hapc_drake.identification import command as identification_command
 from hapc_drake.model_import import command as model_import_command
 from hapc_drake.results import command as results_command
@@ -62,6 +63,29 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hapc: interrupted", file=sys.stderr)
         return 130
+    except Exception as err:  # the command's edge: one line, never a traceback
+        if os.environ.get(TRACEBACK_ENV):
+            raise
+        print(f"hapc: error: {unexpected(args.command, err)}", file=sys.stderr)
+        return 2
+
+
+TRACEBACK_ENV = "HAPC_TRACEBACK"  # set (to anything) to see a traceback instead
+
+
+def unexpected(command: str, err: Exception) -> str:
+    """One line for an error no check foresaw: what was being done, the error's kind and a
+    short form of what it says (OSError: the file and the system's reason)."""
+    if isinstance(err, OSError) and err.strerror:
+        name = f"{clipped(str(err.filename))}: " if err.filename else ""
+        return f"hapc {command}: {name}{err.strerror}"
+    if isinstance(err, RecursionError):
+        return f"hapc {command}: an input is nested too deeply to read"
+    if isinstance(err, MemoryError):
+        return f"hapc {command}: out of memory"
+    said = clipped(str(err))
+    return (f"hapc {command}: unexpected {type(err).__name__}{': ' if said else ''}{said} "
+            f"(set {TRACEBACK_ENV}=1 to see where)")
 
 
 if __name__ == "__main__":

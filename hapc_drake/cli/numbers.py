@@ -7,6 +7,7 @@ import math
 from collections.abc import Callable
 
 from hapc_drake.config.limits import Bound
+from hapc_drake.config.typed_yaml import short
 
 
 def number(low: float, high: float, unit: str = "", *, integer: bool = False,
@@ -21,9 +22,9 @@ def number(low: float, high: float, unit: str = "", *, integer: bool = False,
             value = int(text) if integer else float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"must be {kind} {bound.text()} (got {text!r})") from None
+                f"must be {kind} {bound.text()} (got {short(text)})") from None
         if not (math.isfinite(value) and bound.allows(value)):
-            raise argparse.ArgumentTypeError(f"must be {kind} {bound.text()} (got {text!r})")
+            raise argparse.ArgumentTypeError(f"must be {kind} {bound.text()} (got {short(text)})")
         return value
 
     parse.__name__ = "number"  # argparse names the type in some messages

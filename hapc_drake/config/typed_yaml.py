@@ -34,6 +34,12 @@ def short(value: Any, limit: int = SHORT_CHARS) -> str:
     return f"{text[:limit]}… ({len(text)} characters)"
 
 
+def clipped(text: str, limit: int = 200) -> str:
+    """Text as a message may carry it: on one line, cut to `limit` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
+
+
 class ConfigError(ValueError):
     """A scenario or subject file that cannot be used; the message names file, field, allowed."""
 
@@ -123,7 +129,7 @@ def _mapping_without_repeats(loader: _UniqueKeyLoader, node: yaml.MappingNode) -
         if key in seen:
             line = key_node.start_mark.line + 1
             raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} (line {line}; first on line {seen[key]})",
+                None, None, f"duplicate key {short(key)} (line {line}; first on line {seen[key]})",
                 key_node.start_mark)
         seen[key] = key_node.start_mark.line + 1
     return loader.construct_mapping(node, deep=True)
@@ -133,28 +139,86 @@ _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
                                  _mapping_without_repeats)
 
 
+# YAML input is bounded before it is walked: its size, its nesting and what its aliases
+# expand to (an "alias bomb" of a few lines would otherwise expand to billions of nodes).
+MAX_YAML_BYTES = 1_000_000
+MAX_YAML_DEPTH = 40
+MAX_YAML_NODES = 100_000
+
+
+def _expanded_extent(root: yaml.Node) -> tuple[int, int]:
+    """(nodes, depth) of a composed YAML document with every alias expanded, computed over
+    the node graph once (each node's extent is remembered: linear in the file)."""
+    extent: dict[int, tuple[int, int]] = {}
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        if id(node) in extent:
+            continue
+        if isinstance(node, yaml.ScalarNode):
+            extent[id(node)] = (1, 1)
+            continue
+        children = ([n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode)
+                    else list(node.value))
+        if children_done:
+            sizes = [extent[id(c)] for c in children]
+            extent[id(node)] = (1 + sum(n for n, _ in sizes),
+                                1 + max((d for _, d in sizes), default=0))
+        else:
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in extent)
+    return extent[id(root)]
+
+
+def parse_yaml(text: str, file: Path | str) -> Any:
+    """YAML text (repeated keys refused) within MAX_YAML_DEPTH and MAX_YAML_NODES, with
+    errors that say what is wrong and where."""
+    loader = _UniqueKeyLoader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:
+            raise ConfigError(file, "<top>", f"nested too deeply (at most {MAX_YAML_DEPTH} "
+                              "levels)") from None
+        if node is None:
+            return None
+        nodes, depth = _expanded_extent(node)
+        if depth > MAX_YAML_DEPTH:
+            raise ConfigError(file, "<top>", f"nested {depth} levels deep (at most "
+                              f"{MAX_YAML_DEPTH})")
+        if nodes > MAX_YAML_NODES:
+            raise ConfigError(file, "<top>", f"holds more than {MAX_YAML_NODES} values, aliases "
+                              "expanded (at most that many)")
+        return loader.construct_document(node)
+    except yaml.MarkedYAMLError as err:  # one line: the problem and where
+        mark = err.problem_mark
+        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = err.problem if "line" in (err.problem or "") else f"{err.problem}{at}"
+        raise ConfigError(file, "<top>", f"not valid YAML: {clipped(problem)}") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(file, "<top>", f"not valid YAML: {clipped(str(err))}") from err
+    finally:
+        loader.dispose()
+
+
 def _read_yaml(file: Path) -> Any:
-    """The file's YAML (repeated keys refused), with errors that say what is wrong."""
+    """The file's YAML, bounded (parse_yaml), with errors that say what is wrong."""
     if file.is_dir():
         raise ConfigError(file, "<top>", "is a folder, not a YAML file")
     if not file.is_file():
         raise FileNotFoundError(f"{file}: no such file")
     try:
+        size = file.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ConfigError(file, "<top>", f"is {size} bytes (a YAML file here is at most "
+                              f"{MAX_YAML_BYTES})")
         text = file.read_bytes().decode("utf-8")
     except PermissionError as err:
         raise ConfigError(file, "<top>", "cannot be read: permission denied") from err
     except UnicodeDecodeError as err:
         raise ConfigError(file, "<top>", f"is not UTF-8 text ({err.reason} at byte "
                           f"{err.start})") from err
-    try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.MarkedYAMLError as err:  # one line: the problem and where
-        mark = err.problem_mark
-        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = err.problem if "line" in (err.problem or "") else f"{err.problem}{at}"
-        raise ConfigError(file, "<top>", f"not valid YAML: {problem}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(file, "<top>", f"not valid YAML: {' '.join(str(err).split())}") from err
+    return parse_yaml(text, file)
 
 
 def _dataclass_of(annotation: Any) -> type | None:
@@ -229,7 +293,7 @@ def load_typed(file: Path, schema: type[T]) -> T:
     try:
         return yaml_load_typed(schema=schema, filename=str(file))
     except Exception as err:
-        raise ConfigError(file, "<top>", f"wrong type: {err}") from err
+        raise ConfigError(file, "<top>", f"wrong type: {clipped(str(err))}") from err
 
 
 class Checker:

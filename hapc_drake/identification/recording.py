@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.config.typed_yaml import ConfigError, short
 
 COLUMNS = {"time": "s", "pulse_width": "µs", "force": "N"}
 MAX_GAP_S = 0.1          # samples at most this far apart (≥ 10 Hz): the stimulation is known
@@ -102,7 +102,8 @@ def _parse(file: Path, need: list[str]) -> tuple[dict[str, list[float]], list[in
             try:
                 x = float(text)
             except ValueError:
-                raise RecordingError(file, name, f"not a number: {text!r}", row, line) from None
+                raise RecordingError(file, name, f"not a number: {short(text)}", row,
+                                     line) from None
             if not math.isfinite(x):
                 raise RecordingError(file, name, f"{text} is not allowed: every sample needs a "
                                      "finite number (drop or interpolate missing samples)",

@@ -27,7 +27,14 @@ from hapc_drake.config.scenario import (
     validate_scenario,
 )
 from hapc_drake.config.subject import MuscleParams
-from hapc_drake.config.typed_yaml import Checker, ConfigError, check_ranges, load_typed, ranged
+from hapc_drake.config.typed_yaml import (
+    Checker,
+    ConfigError,
+    check_ranges,
+    load_typed,
+    ranged,
+    short,
+)
 
 MAX_CASES = 5000  # one sweep's cases are all resolved (and held) before any is submitted
 SEED_MAX = 2**31 - 1
@@ -210,7 +217,7 @@ def _what(node: Any, where: str) -> str:
     if isinstance(node, dict):
         return f"a mapping (only {OVERRIDES}.<channel>.<param> is swept by key)"
     if isinstance(node, str):
-        return f"a string ({node!r})"
+        return f"a string ({short(node)})"
     if isinstance(node, bool):
         return f"true/false ({node})"
     if node is None:
@@ -221,10 +228,10 @@ def _what(node: Any, where: str) -> str:
 def _number(kind: type, value: Any, where: str) -> float:
     """`value` as the field's kind: finite, and whole for an int field."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{where}: must be a finite number (got {value!r})")
+        raise ValueError(f"{where}: must be a finite number (got {short(value)})")
     if kind is int:
         if not float(value).is_integer():
-            raise ValueError(f"{where}: a whole-number field (got {value!r})")
+            raise ValueError(f"{where}: a whole-number field (got {short(value)})")
         return int(value)
     return float(value)
 
@@ -242,29 +249,41 @@ def load_sweep(name_or_path: str) -> LoadedSweep:
                   f"one of {list(ANALYSES)}, or left out", spec.analysis)
     for i, variant in enumerate(spec.variants):
         check.require(variant in VARIANTS, f"variants[{i}]", f"one of {list(VARIANTS)}", variant)
+    _check_case_count(spec, file)  # before any per-case (or per-value) work
     _no_repeats(check, "seeds", spec.seeds)
     _no_repeats(check, "variants", spec.variants)
     base = _load_base(spec, file)
     grid = {path: _grid_values(spec, base.scenario, path, file) for path in spec.grid}
     _check_random(spec, base.scenario, file)
-    count = (math.prod(len(v) for v in grid.values()) * max(spec.random.n, 1)
+    cases = _expand(spec, file, base, grid)
+    return LoadedSweep(spec, file, base, [*spec.grid, *spec.random.ranges], cases)
+
+
+def _check_case_count(spec: SweepSpec, file: Path) -> None:
+    """At most MAX_CASES cases, counted from the spec's list lengths alone."""
+    grid = spec.grid.values()
+    count = (math.prod(len(v) for v in grid) * max(spec.random.n, 1)
              * max(len(spec.seeds), 1) * max(len(spec.variants), 1))
     if count > MAX_CASES:
-        sizes = [f"grid {' × '.join(str(len(v)) for v in grid.values())}" if grid else "",
+        sizes = [f"grid {' × '.join(str(len(v)) for v in grid)}" if grid else "",
                  f"random.n {spec.random.n}" if spec.random.n else "",
                  f"seeds {len(spec.seeds)}" if spec.seeds else "",
                  f"variants {len(spec.variants)}" if spec.variants else ""]
         raise ConfigError(file, "<top>", f"{count} cases ({', '.join(s for s in sizes if s)}); "
                           f"at most {MAX_CASES} in one sweep: thin the grid or split the sweep")
-    cases = _expand(spec, file, base, grid)
-    return LoadedSweep(spec, file, base, [*spec.grid, *spec.random.ranges], cases)
 
 
 def _no_repeats(check: Checker, field: str, values: list) -> None:
-    """Each item of a list different from those before it (a repeat would repeat cases)."""
+    """Each item of a list different from those before it (a repeat would repeat cases);
+    linear in the list."""
+    first: dict = {}
     for i, value in enumerate(values):
-        first = values.index(value)
-        check.require(first == i, f"{field}[{i}]", f"not a repeat of {field}[{first}]", value)
+        try:
+            earlier = first.setdefault(value, i)
+        except TypeError:  # an unhashable item: the typed load refuses it elsewhere
+            continue
+        check.require(earlier == i, f"{field}[{i}]", f"not a repeat of {field}[{earlier}]",
+                      value)
 
 
 def _load_base(spec: SweepSpec, file: Path) -> LoadedScenario:
