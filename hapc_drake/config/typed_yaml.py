@@ -144,6 +144,7 @@ _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
 MAX_YAML_BYTES = 1_000_000
 MAX_YAML_DEPTH = 40
 MAX_YAML_NODES = 100_000
+MAX_YAML_STRING = 10_000  # characters of one string value (a name, a description, a path)
 
 
 def _expanded_extent(root: yaml.Node) -> tuple[int, int]:
@@ -262,6 +263,9 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
             raise ConfigError(file, path, f"must be a {_name(schema)} (got {short(raw)})")
         if isinstance(raw, float) and not math.isfinite(raw):
             raise ConfigError(file, path, f"must be a finite number (got {short(raw)})")
+        if isinstance(raw, str) and len(raw) > MAX_YAML_STRING:
+            raise ConfigError(file, path, f"must be at most {MAX_YAML_STRING} characters (got "
+                              f"{len(raw)})")
         return
     cls = _dataclass_of(schema)
     if cls is None:
