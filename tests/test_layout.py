@@ -90,6 +90,7 @@ def test_no_import_circle_between_modules():
 SHARED = {"ports", "packed", "config", "laws", "ceilings"}
 ALLOWED = {
     "laws": set(),
+    "config": {"ports", "ceilings"},
     "agents": {"laws", "ports", "packed", "config"},
     "controller": {"agents", "body"} | SHARED,
     "body": {"config", "ports"},

@@ -16,6 +16,13 @@ MUSCLES_FILE = "muscles.yaml"  # the FES muscles (the schema of models/muscles_g
 SEGMENTS_FILE = "segments.yaml"  # the plant's segments (the schema of segments_gait1018.yaml)
 REPORT_FILE = "model.json"  # what the import read: bodies, joints, muscles
 MODEL_FILES = (SDF_FILE, MUSCLES_FILE, SEGMENTS_FILE, REPORT_FILE)
+SIDES = ("r", "l")
+# Each leg body and the body it must hang from (gait10dof18musc's chain, per side).
+LEG_CHAIN = {"femur": "pelvis", "tibia": "femur", "talus": "tibia", "calcn": "talus",
+             "toes": "calcn"}
+MUSCLE_JOINTS = {"iliopsoas": ("hip",), "glut_max": ("hip",), "vasti": ("knee",),
+                 "bifemsh": ("knee",), "rect_fem": ("hip", "knee"),
+                 "hamstrings": ("hip", "knee")}
 # The bundled gait10dof18musc's files in models/ (tools/derive_reference_data.py; no report).
 BUNDLED_FILES = {SDF_FILE: "leg_h3.sdf", MUSCLES_FILE: "muscles_gait1018.yaml",
                  SEGMENTS_FILE: "segments_gait1018.yaml"}

@@ -6,8 +6,16 @@ import os
 from pathlib import Path
 
 from hapc_drake import ceilings
+from hapc_drake.config.model_files import check_model_folder
 from hapc_drake.config.model_folder import MODEL_FILES, model_folder_problem, warn_if_mass_differs
-from hapc_drake.config.typed_yaml import Checker, ConfigError, check_ranges, load_typed, ranged
+from hapc_drake.config.typed_yaml import (
+    Checker,
+    ConfigError,
+    check_ranges,
+    load_typed,
+    ranged,
+    short,
+)
 
 PW = ceilings.PULSE_WIDTH_US
 
@@ -115,15 +123,21 @@ def validate_subject(subject: Subject, file: Path | str) -> Subject:
 
 def load_subject(file: Path) -> Subject:
     """Read and validate a subject YAML file; its `model` folder, if any, is made absolute
-    and checked (with a warning when mass_kg is more than 5 % from the model's)."""
+    and checked, every file of it parsed and validated before anything runs (with a warning
+    when mass_kg is more than 5 % from the model's)."""
     subject = validate_subject(load_typed(Path(file), Subject), file)
     if subject.model:
         folder = Path(os.path.abspath(Path(file).parent / subject.model))
         problem = model_folder_problem(folder)
         if problem is not None:
             raise ConfigError(file, "model", f"must be a folder `hapc model import` wrote, "
-                              f"holding {', '.join(MODEL_FILES)} (got {subject.model!r}: "
+                              f"holding {', '.join(MODEL_FILES)} (got {short(subject.model)}: "
                               f"{folder} {problem})")
+        try:
+            check_model_folder(folder)
+        except ConfigError as err:  # the model's file and field, and whose model it is
+            raise ConfigError(err.file, err.field, f"{err.problem} (the model of {file})"
+                              ) from None
         subject.model = str(folder)
         warn_if_mass_differs(subject.mass_kg, folder, file)
     return subject

@@ -16,20 +16,28 @@ ASYMMETRY_M = 1e-5  # left and right sweeps further apart than this are worth a 
 
 
 def cmd_model_import(args: argparse.Namespace) -> int:
-    """Read the model with OpenSim (every check first), then write its folder."""
-    from hapc_drake.model_import.importer import write_model_folder  # deferred: keeps --help fast
+    """Read the model with OpenSim in a child process, check every value and the files it
+    would write (nothing is written before), then write its folder."""
+    # deferred: keeps --help fast
+    from hapc_drake.config.model_folder import SIDES
+    from hapc_drake.config.model_plausibility import refuse_deep_xml
+    from hapc_drake.model_import.importer import checked_texts, write_model_folder
     from hapc_drake.model_import.leg import leg
     from hapc_drake.model_import.muscle_file import left_right_difference
-    from hapc_drake.model_import.osim_reader import SIDES, read_osim
+    from hapc_drake.model_import.plausibility import check_osim_model
+    from hapc_drake.model_import.reader_process import read_osim_isolated
 
     osim: Path = args.model
     if not osim.is_file():
         raise UsageError(f"MODEL {osim}: {'is a folder' if osim.is_dir() else 'no such file'}; "
                          "give an OpenSim model file (.osim)")
+    refuse_deep_xml(osim)  # OpenSim's reader recurses: a pathological nesting would kill it
     progress = ProgressLine(sys.stderr, args.quiet)
-    model = read_osim(osim, progress.show)
+    model = read_osim_isolated(osim, progress.show)  # a crash inside OpenSim: an error line
+    check_osim_model(model, osim)  # every value inside its plausible range
+    texts = checked_texts(model, osim)  # and the folder as loading it will check it
     out = claim_out(args.out, f"model-{osim.stem}", args.force, "hapc model import")
-    paths = write_model_folder(model, out)
+    paths = write_model_folder(model, out, texts)
     mark_complete(out)
     print(f"model {model.source.model_name} ({osim}): total mass {model.total_mass_kg:.2f} kg, "
           f"OpenSim {model.source.opensim_version}")

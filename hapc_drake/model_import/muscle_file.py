@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import textwrap
 
-from hapc_drake.model_import.osim_reader import MUSCLE_JOINTS, OsimModel
+from hapc_drake.config.model_folder import MUSCLE_JOINTS
+from hapc_drake.model_import.osim_reader import OsimModel
 from hapc_drake.model_import.rounding import significant, sweep_value, yaml_list, yaml_number
 
 SIDE = "r"  # the file has one entry per muscle: the right leg's

@@ -13,13 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from hapc_drake.cli.common import CommandError
+from hapc_drake.config.model_folder import LEG_CHAIN, MUSCLE_JOINTS, SIDES
 from hapc_drake.model_import.mass_properties import MassProperties
 
 INSTALL_HINT = "pip install 'hapc-drake[opensim]' (from a checkout: pip install '.[opensim]')"
-SIDES = ("r", "l")
-# Each leg body and the body it must hang from (gait10dof18musc's chain, per side).
-LEG_CHAIN = {"femur": "pelvis", "tibia": "femur", "talus": "tibia", "calcn": "talus",
-             "toes": "calcn"}
 PARALLEL_BODIES = ("femur", "tibia")  # their frames become the plant's links: parallel at zero
 FLEXION_JOINT_TYPES = ("PinJoint", "CustomJoint")
 ROTATION_TOLERANCE = 1e-6  # rad, for "the frames are parallel" and "about z"
@@ -45,9 +42,6 @@ FLEXION = {
                               tuple(float(a) for a in range(-10, 121, 10))),
 }
 # The muscles imported (gait10dof18musc's names, per side) and the joints each crosses.
-MUSCLE_JOINTS = {"iliopsoas": ("hip",), "glut_max": ("hip",), "vasti": ("knee",),
-                 "bifemsh": ("knee",), "rect_fem": ("hip", "knee"),
-                 "hamstrings": ("hip", "knee")}
 
 
 @dataclass(frozen=True)
@@ -170,30 +164,35 @@ def _rotation_axis(R: np.ndarray) -> np.ndarray:
     return w / max(np.linalg.norm(w), 1e-15)
 
 
-def read_osim(path: Path, on_progress: Callable[[float, str], None] | None = None) -> OsimModel:
+def read_osim(path: Path, on_progress: Callable[[float, str], None] | None = None,
+              shown: Path | str | None = None) -> OsimModel:
     """The model at `path`, read by OpenSim; a model the plant cannot be built from (a body,
     joint, coordinate or muscle missing, another kind of joint) raises a CommandError naming
-    what is missing and what is allowed."""
+    what is missing and what is allowed, and the file as `shown` (default: `path`). In this
+    process: `hapc model import` runs it in a child (reader_process), where a crash inside
+    OpenSim cannot take the command with it. The values are not judged here
+    (plausibility.check_osim_model)."""
     opensim = import_opensim()
     _quiet(opensim)
+    label = path if shown is None else shown
     try:
         model = opensim.Model(str(path))
         state = model.initSystem()
     except Exception as err:  # OpenSim's own exception text: keep its first real lines
         lines = [x.strip() for x in str(err).splitlines() if x.strip()]
-        raise CommandError(f"{path}: OpenSim cannot read it as a model: "
+        raise CommandError(f"{label}: OpenSim cannot read it as a model: "
                            f"{' '.join(lines[:2])[:300]}") from None
-    _check_bodies_and_muscles(model, path)
+    _check_bodies_and_muscles(model, label)
     coordinates = {c.getName(): c for c in model.getCoordinateSet()}
     for c in coordinates.values():
         _set(model, state, c, 0.0)
     bodies = _bodies(opensim, model, state)
     joints = _joints(opensim, model, state, coordinates)
-    _check_leg(bodies, joints, path)
+    _check_leg(bodies, joints, label)
     for side in SIDES:
         for flexion in FLEXION.values():
-            _check_flexion(opensim, model, state, joints, coordinates, flexion, side, path)
-    muscles = _muscles(opensim, model, state, coordinates, path, on_progress)
+            _check_flexion(opensim, model, state, joints, coordinates, flexion, side, label)
+    muscles = _muscles(opensim, model, state, coordinates, label, on_progress)
     source = Source(Path(path).name, model.getName(),
                     hashlib.sha256(Path(path).read_bytes()).hexdigest(), opensim.__version__)
     return OsimModel(source, float(model.getTotalMass(state)), bodies, joints, muscles)
