@@ -4,33 +4,68 @@ operator's live view (hapc_drake.rig.view.replay) instead."""
 
 import argparse
 import functools
+import os
+import stat
 from collections.abc import Callable
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 from hapc_drake.animation import ANIMATION_FILE
-from hapc_drake.cli.common import CommandError, UsageError
+from hapc_drake.cli.common import CommandError, UsageError, confined_path
 from hapc_drake.cli.numbers import number
 
 HOST = "127.0.0.1"  # this machine only
+SERVED_PATHS = ("/", f"/{ANIMATION_FILE}")
+
+
+def served_bytes(folder: Path, name: str) -> bytes | None:
+    """The bytes of `folder`/`name` if it is a regular file inside `folder` (a symbolic link
+    is followed only while it stays inside; a FIFO, a device or a folder is not read), else
+    None. Checked afresh at each request: the file may have been swapped since."""
+    try:
+        real = Path(os.path.realpath(confined_path(folder, name, "serving")))
+        fd = os.open(real, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except (UsageError, OSError):
+        return None
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            return None
+        return f.read()
+
+
+def allowed_hosts(port: int) -> set[str]:
+    """The Host headers a request to this server may carry: its own address, by number or as
+    localhost (a page of another name resolving to 127.0.0.1 — DNS rebinding — is refused)."""
+    names = (HOST, "localhost")
+    return {f"{n}:{port}" for n in names} | (set(names) if port == 80 else set())
 
 
 class AnimationHandler(BaseHTTPRequestHandler):
-    """Answers GET / and /animation.html with the file (read afresh each time), 404 otherwise;
-    logs nothing."""
+    """Answers GET / and /animation.html with the file (read afresh each time, only while it
+    is a regular file inside the folder: 403 otherwise), 404 for any other path, 421 for a
+    request whose Host header is not this server's own address; logs nothing."""
 
-    def __init__(self, *args, file: Path, **kwargs) -> None:
-        """Serve `file`."""
-        self.file = file
+    def __init__(self, *args, folder: Path, **kwargs) -> None:
+        """Serve `folder`'s animation.html."""
+        self.folder = folder
         super().__init__(*args, **kwargs)
 
     def do_GET(self) -> None:  # noqa: N802 - the name http.server calls
-        """Send the animation, or 404 for any other path."""
-        if self.path.split("?", 1)[0] not in ("/", f"/{ANIMATION_FILE}"):
+        """Send the animation, or refuse."""
+        host = (self.headers.get("Host") or "").strip().lower()
+        if host not in allowed_hosts(self.server.server_address[1]):
+            self.send_error(HTTPStatus.MISDIRECTED_REQUEST,
+                            f"only {HOST}:{self.server.server_address[1]} is served here")
+            return
+        if self.path.split("?", 1)[0].split("#", 1)[0] not in SERVED_PATHS:
             self.send_error(HTTPStatus.NOT_FOUND, f"only /{ANIMATION_FILE} is served here")
             return
-        body = self.file.read_bytes()
+        body = served_bytes(self.folder, ANIMATION_FILE)
+        if body is None:
+            self.send_error(HTTPStatus.FORBIDDEN, f"{ANIMATION_FILE} is no longer a file of "
+                            "the folder")
+            return
         self.send_response(HTTPStatus.OK)
         self.send_header("Content-Type", "text/html; charset=utf-8")
         self.send_header("Content-Length", str(len(body)))
@@ -46,7 +81,7 @@ def animation_of(folder: Path) -> Path:
     if not folder.is_dir():
         raise UsageError(f"{folder}: not a folder; give a results folder (hapc simulate, "
                          "compare (a variant's folder), sweep --keep-results, rig)")
-    file = folder / ANIMATION_FILE
+    file = confined_path(folder, ANIMATION_FILE, "hapc replay: serving")
     if not file.is_file():
         raise CommandError(f"{folder}: has no {ANIMATION_FILE} (written with --no-animation, "
                            "or not a results folder); make one by running it again "
@@ -70,7 +105,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UsageError("--speed: only with --view (animation.html has its own playback "
                          "controls)")
     file = animation_of(args.folder)
-    handler = functools.partial(AnimationHandler, file=file.resolve())
+    handler = functools.partial(AnimationHandler, folder=args.folder.resolve())
     port = 0 if args.port is None else args.port
     try:
         server = ThreadingHTTPServer((HOST, port), handler)

@@ -1,16 +1,21 @@
 """What every `hapc` command shares: the usage error, the results folder (new, or kept aside,
 never overwritten; claimed by one run and marked INCOMPLETE until its files are all written),
-the checks of output paths before the long work, its arguments, and the progress on stderr."""
+the checks of output paths before the long work (their name lengths, and no symbolic link out
+of a folder written into), file names quoted into a file's text, its arguments, and the
+progress on stderr."""
 
 import argparse
+import contextlib
 import os
 import re
 import socket
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import TextIO
+
+from hapc_drake.config.typed_yaml import cut
 
 INCOMPLETE = "INCOMPLETE"  # in a results folder whose run has not written all its files
 
@@ -21,6 +26,97 @@ class UsageError(ValueError):
 
 class CommandError(RuntimeError):
     """Something the command needs is not there (a device, a port); said in one line."""
+
+
+NAME_MAX = 255  # bytes in one component of a path (Linux, macOS)
+PATH_MAX = 4096  # bytes in a whole path (Linux)
+FILES_ROOM = 128  # bytes a results folder's path leaves for the files and folders inside it
+SHOWN_PATH = 300  # at most this much of a path goes into a message (a deep tmp path fits)
+
+
+def quoted_name(name: Path | str) -> str:
+    """A file name as a file's one-line text (a header comment) may hold it: as it is when
+    every character is printable, else quoted with its control characters escaped, so that a
+    newline in a name cannot start a line of its own (nor an undecodable byte break UTF-8)."""
+    text = str(name)
+    return text if text.isprintable() else repr(text)
+
+
+def one_line(text: str) -> str:
+    """`text` with every character that is not printable (a newline, a control character, an
+    undecodable byte) escaped, so that it stays one line of the file it goes into."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
+
+
+def shown(path: Path | str) -> str:
+    """A path as a one-line message shows it: whole, or its start, `…` and its length when
+    long; quoted with its control characters escaped if it has any (`quoted_name`)."""
+    return cut(quoted_name(path), SHOWN_PATH)
+
+
+def check_name_lengths(path: Path, option: str, room: int = 0) -> None:
+    """Refuse `path` before anything is made when a component is longer than the system takes
+    (NAME_MAX bytes) or the whole path, with `room` bytes for what goes inside it, is longer
+    than PATH_MAX: the system would refuse it part way (ENAMETOOLONG)."""
+    for part in path.parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            raise UsageError(f"{option} {shown(path)}: the name {shown(part)} is {size} bytes "
+                             f"long; a file or folder name takes at most {NAME_MAX}")
+    size = len(os.fsencode(os.path.abspath(path)))
+    if size + room > PATH_MAX:
+        raise UsageError(f"{option} {shown(path)}: the path is {size} bytes long; at most "
+                         f"{PATH_MAX - room} (the system's {PATH_MAX}"
+                         + (f", less {room} for the files in it)" if room else ")"))
+
+
+def confined_path(folder: Path, name: Path | str, doing: str) -> Path:
+    """`folder`/`name`, checked before anything is read or written there: refused (UsageError
+    naming the link) when it, or a folder on its way, is a symbolic link — or a `..` — that
+    leads out of `folder`, or a link loop; the command would otherwise write through it to a
+    file elsewhere. A link that stays inside `folder` is allowed. `doing` says what the
+    command was about to do (e.g. "hapc plot: redrawing"). Returns the path, unresolved."""
+    path = folder / name
+    root = Path(os.path.realpath(folder))
+    real = Path(os.path.realpath(path))
+    if real.is_relative_to(root) and not real.is_symlink():
+        return path
+    steps = [p for p in (*reversed(path.parents), path) if p != folder and p.is_relative_to(folder)]
+    for step in steps:  # the first step that leaves the folder is the one to name
+        where = Path(os.path.realpath(step))
+        if where.is_symlink():
+            raise UsageError(f"{doing} {shown(path)}: {shown(step)} is a symbolic link loop; "
+                             "remove the link")
+        if not where.is_relative_to(root):
+            break
+    else:
+        step, where = path, real
+    if not step.is_symlink():  # a `..` in the name
+        raise UsageError(f"{doing} {shown(path)}: leads out of {shown(folder)} (to "
+                         f"{shown(where)}); give a path inside it")
+    raise UsageError(f"{doing} {shown(path)}: {shown(step)} is a symbolic link that leads out "
+                     f"of {shown(folder)} (to {shown(where)}); hapc does not write or serve "
+                     "through it: remove the link (or copy its target in)")
+
+
+def confined_paths(folder: Path, names: Iterable[Path | str], doing: str) -> list[Path]:
+    """`confined_path` of each name: all checked before the first is written."""
+    return [confined_path(folder, name, doing) for name in names]
+
+
+@contextlib.contextmanager
+def while_doing(what: str) -> Iterator[None]:
+    """Say an OSError (a full disk, a permission, a name too long, a file vanished) raised
+    while `what` as one CommandError line naming it and the file, not a traceback; one of
+    hapc's own (a message, no file name) goes on as it is."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is None and err.strerror is None:
+            raise
+        name = f": {shown(err.filename)}" if err.filename else ""
+        raise CommandError(f"{what}: {err.strerror or err}{name}") from None
 
 
 class ProgressLine:
@@ -101,6 +197,7 @@ def check_out_file(path: Path, option: str, *, confined: bool = False) -> None:
     """Refuse, before the long work, a file output that cannot be written: a folder, a
     read-only file, one under a file or in a read-only folder, and with `confined` (--out) a
     `..` out of the current folder. A symlink is checked (and written) through to its file."""
+    check_name_lengths(path, option)
     if confined:
         _check_confined(path, option)
     real = Path(os.path.realpath(path))
@@ -117,6 +214,12 @@ def folder_name(name: str) -> str:
     rest (`/`, spaces, ...) and leading dots replaced by `_`, so that it can neither steer the
     folder out of results/ nor hide it."""
     return re.sub(r"[^A-Za-z0-9._-]|^\.+", "_", name)
+
+
+def _cut(name: str, limit: int) -> str:
+    """A `folder_name` (ASCII: a byte a character) cut to `limit` characters, its last one `_`
+    where it was cut."""
+    return name if len(name) <= limit else name[:limit - 1] + "_"
 
 
 @dataclass(frozen=True)
@@ -184,7 +287,9 @@ def prepare_out(out: Path | None, name: str, force: bool) -> Path:
     or refused — never overwritten; one being written by a live run is always refused. Not
     claimed: `claim_out` also marks it for this run."""
     if out is None:
-        out = Path("results") / f"{folder_name(name)}-{datetime.now():%Y%m%d-%H%M%S}"
+        stamp = f"-{datetime.now():%Y%m%d-%H%M%S}"
+        out = Path("results") / f"{_cut(folder_name(name), NAME_MAX - len(stamp))}{stamp}"
+    check_name_lengths(out, "--out", FILES_ROOM)
     _check_confined(out, "--out")
     real = Path(os.path.realpath(out))
     if real.exists() and not real.is_dir():
@@ -195,10 +300,19 @@ def prepare_out(out: Path | None, name: str, force: bool) -> Path:
         raise UsageError(f"--out {out}: is read-only")
     aside = None
     if real.is_dir() and any(out.iterdir()):
+        here = Path.cwd().resolve()
+        if here.is_relative_to(real):  # not empty, and --force would move it from under us
+            what = "the current folder" if here == real else "a folder holding the current one"
+            raise UsageError(f"--out {shown(out)}: is {what} ({shown(real)}) and not empty; "
+                             "it cannot be moved aside (--force) from under this command: give "
+                             "a new folder")
         _refuse_unfinished(out, force)
         if not _writable(real.parent):
             raise UsageError(f"--out {out}: cannot move it aside: {real.parent} is read-only")
         aside = out.with_name(f"{out.name}.old-{datetime.now():%Y%m%d-%H%M%S-%f}")
+        if len(os.fsencode(aside.name)) > NAME_MAX:
+            raise UsageError(f"--out {shown(out)}: cannot move it aside: its name with "
+                             f"'.old-<date-time>' would be longer than {NAME_MAX} bytes")
     try:
         if aside is not None:
             out.rename(aside)

@@ -23,21 +23,22 @@ T = TypeVar("T")
 SHORT_CHARS = 60  # at most this much of an offending value goes into a message
 
 
+def cut(text: str, limit: int) -> str:
+    """`text` whole, or its first `limit` characters, `…` and its length."""
+    return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
+
+
 def short(value: Any, limit: int = SHORT_CHARS) -> str:
     """A value as a message may quote it: its repr, cut to `limit` characters with its length
     said (a message never carries a whole file or a megabyte of YAML)."""
     if isinstance(value, (list, tuple, dict, set)) and len(value) > limit:
         return f"<{type(value).__name__} of {len(value)} items>"
-    text = repr(value)
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit]}… ({len(text)} characters)"
+    return cut(repr(value), limit)
 
 
 def clipped(text: str, limit: int = 200) -> str:
     """Text as a message may carry it: on one line, cut to `limit` characters."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
+    return cut(" ".join(str(text).split()), limit)
 
 
 class ConfigError(ValueError):

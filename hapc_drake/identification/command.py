@@ -7,7 +7,13 @@ import argparse
 from pathlib import Path
 
 from hapc_drake.ceilings import PULSE_WIDTH_US as PW
-from hapc_drake.cli.common import CommandError, UsageError, check_out_file
+from hapc_drake.cli.common import (
+    CommandError,
+    UsageError,
+    check_out_file,
+    quoted_name,
+    while_doing,
+)
 from hapc_drake.cli.numbers import number
 
 
@@ -160,12 +166,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise CommandError(f"{args.recording}: the fit of {args.muscle} is not fit to use: "
                            f"{'; '.join(problems)}. {subject_file} was not changed; the fit is "
                            f"drawn in {figure}")
-    update = update_subject(subject_file, args.muscle, muscle,
-                            note=f"from {args.recording.name}")
-    figure_fit(result, figure, title=f"{args.muscle} from {args.recording.name}: RMS residual "
-               f"{result.rms_n:.3g} N (noise {result.noise_n:.3g} N), R² {result.r2:.4f}")
-    write_summary(result, args.muscle, report, subject_file=str(update.file),
-                  backup=str(update.backup) if update.backup else None)
+    with while_doing(f"hapc identify: writing {subject_file}, {figure} and {report}"):
+        update = update_subject(subject_file, args.muscle, muscle,
+                                note=f"from {quoted_name(args.recording.name)}")
+        figure_fit(result, figure, title=f"{args.muscle} from {args.recording.name}: RMS "
+                   f"residual {result.rms_n:.3g} N (noise {result.noise_n:.3g} N), R² "
+                   f"{result.r2:.4f}")
+        write_summary(result, args.muscle, report, subject_file=str(update.file),
+                      backup=str(update.backup) if update.backup else None)
     where = f" (backup of the old file: {update.backup})" if update.backup else " (new file)"
     print(f"wrote muscles.{args.muscle} into {update.file}{where}")
     print(f"figure: {figure}")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed
 
+from hapc_drake.cli.common import one_line
 from hapc_drake.config.data_files import models_dir
 from hapc_drake.config.subject import SIDES, MuscleParams, Subject, channel_group, load_subject
 from hapc_drake.config.subject import validate_subject as _validate_subject
@@ -138,8 +139,8 @@ def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
     new = dc.replace(subject, muscles=muscles)
     _validate_subject(new, file)
     stamp = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
-    header.append(f"# {stamp}: hapc identify wrote muscles.{channel}" + (f" ({note})" if note
-                                                                         else ""))
+    line = f"# {stamp}: hapc identify wrote muscles.{channel}" + (f" ({note})" if note else "")
+    header.append(one_line(line))  # a comment line, whatever the note holds
     text = "\n".join(header) + "\n" + yaml_dump_typed(new)
     backup = None
     if real.exists():

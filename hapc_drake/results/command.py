@@ -1,5 +1,5 @@
 """`hapc plot DIR`: redraw a results folder's figures from its files, in place (only the PNG
-figures are replaced) or into a new folder."""
+figures are replaced, never through a symbolic link out of DIR) or into a new folder."""
 
 import argparse
 import os
@@ -11,8 +11,10 @@ from hapc_drake.cli.common import (
     UsageError,
     check_out_file,
     claim_out,
+    confined_path,
     mark_complete,
     read_claim,
+    while_doing,
 )
 
 DRAW_ERRORS = (ValueError, KeyError, IndexError, TypeError)  # data a figure cannot take
@@ -39,7 +41,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
         raise CommandError(f"{folder}: a run is writing it now ({claim}); plot it once it has "
                            "ended")
     try:
-        found = folder_figures(folder)
+        with while_doing(f"hapc plot: reading {folder}"):
+            found = folder_figures(folder)
     except NotResultsFolderError as err:
         raise CommandError(str(err)) from None
     if claim is not None:
@@ -58,23 +61,25 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if args.out is not None:
         _check_apart(args.out, folder)
         out = claim_out(args.out, "plot", args.force, "hapc plot")
-    else:  # in place: every figure file must be writable before the first is drawn
+    else:  # in place: every figure file must be writable, and in DIR, before one is drawn
         try:
             for f in folders:
                 for name in (name for names, _ in f.draws for name in names):
-                    check_out_file(f.folder / name, "redrawing")
+                    check_out_file(confined_path(folder, f.where / name, "redrawing"),
+                                   "redrawing")
         except UsageError as err:
             raise UsageError(f"{err} (or draw the figures elsewhere with --out)") from None
     drawn = 0
     for f in folders:
         target = f.folder if out is None else out / f.where
-        target.mkdir(parents=True, exist_ok=True)
         names = []
-        for files, draw in f.draws:
-            try:
-                names += [p.name for p in draw(target)]
-            except DRAW_ERRORS as err:
-                f.notes.append(f"{', '.join(files)} not drawn: {type(err).__name__}: {err}")
+        with while_doing(f"hapc plot: drawing into {target}"):
+            target.mkdir(parents=True, exist_ok=True)
+            for files, draw in f.draws:
+                try:
+                    names += [p.name for p in draw(target)]
+                except DRAW_ERRORS as err:
+                    f.notes.append(f"{', '.join(files)} not drawn: {type(err).__name__}: {err}")
         drawn += len(names)
         if not args.quiet:
             print(f"{target} ({f.kind}): {', '.join(names) or 'no figure'}")

@@ -3,7 +3,6 @@ drawn again from its data files (never the simulation) by the functions that dre
 (`hapc simulate`, a compare variant, a sweep's kept case) or a rig session, a comparison with
 its variants, a sweep with its kept cases — with a note for each figure that cannot be."""
 
-import csv
 import json
 import math
 from collections.abc import Callable
@@ -22,7 +21,7 @@ from hapc_drake.results.plots import (
 from hapc_drake.results.session_figure import FIGURE as SESSION_FIGURE
 from hapc_drake.results.session_figure import draw_session_figure
 from hapc_drake.results.ticks import Ticks
-from hapc_drake.results.ticks_csv import TICKS, ticks_from_csv
+from hapc_drake.results.ticks_csv import TICKS, is_rig_session, read_header, ticks_from_csv
 
 Draw = Callable[[Path], list[Path]]  # draws into a folder, returns the files drawn
 
@@ -48,11 +47,6 @@ class FolderFigures:
         return [self, *(f for part in self.parts for f in part.all())]
 
 
-def _header(file: Path) -> list[str]:
-    with file.open(newline="", encoding="utf-8", errors="replace") as f:
-        return next(csv.reader(f), [])
-
-
 def _run_draw(draw: Callable[[Ticks, RunLabels, Path], None], ticks: Ticks, labels: RunLabels,
               name: str) -> Draw:
     def into(out: Path) -> list[Path]:
@@ -64,8 +58,8 @@ def _run_draw(draw: Callable[[Ticks, RunLabels, Path], None], ticks: Ticks, labe
 def run_folder(folder: Path, where: Path) -> FolderFigures:
     """A run's or a rig session's figures, from ticks.csv (+ cycles.csv, summary.json) and
     its scenario.yaml read leniently."""
-    header = _header(folder / TICKS)
-    kind = "rig session" if {"late_ms", "lateness_ms"} & set(header) else "run"
+    header = read_header(folder / TICKS)
+    kind = "rig session" if is_rig_session(header) else "run"
     labels, notes = folder_labels(folder, header)
     found = FolderFigures(folder, f"{kind} {labels.name} ({labels.variant})", where, notes=notes)
     try:
@@ -75,6 +69,9 @@ def run_folder(folder: Path, where: Path) -> FolderFigures:
         return found
     if len(read.ticks.time) < 2:
         found.notes.append(f"{folder / TICKS}: a single tick, nothing to draw")
+        return found
+    if "time" in read.missing:  # no time, or no finite one (a column of NaN): no axis at all
+        found.notes.append(f"{folder / TICKS}: nothing to draw: {read.missing['time'][0]}")
         return found
     drawable, notes = run_figures(labels, read.missing)
     found.notes += notes

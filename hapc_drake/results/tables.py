@@ -12,6 +12,7 @@ from hapc_drake.agents.exo_controller import EXO_TELEMETRY
 from hapc_drake.agents.fes_controller import fes_telemetry_layout
 from hapc_drake.agents.gait_fsm import GAIT
 from hapc_drake.agents.path_tracker import TRACKING
+from hapc_drake.cli.common import quoted_name
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.config.subject import channel_group, channel_side
 from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, N_JOINTS, PHASES, joint_phase_entry
@@ -282,8 +283,10 @@ def write_inputs(out: Path, loaded: LoadedScenario, command: str) -> None:
     reruns itself with `command DIR/scenario.yaml`."""
     scenario = loaded.scenario
     resolved = type(scenario)(**{**scenario.__dict__, "subject": "subject.yaml"})
+    # the file names are quoted if need be: a newline in one cannot break the YAML
     (out / "scenario.yaml").write_text(
-        f"# Resolved scenario (from {loaded.scenario_file}); rerun: {command} "
-        f"{out / 'scenario.yaml'}\n" + yaml_dump_typed(resolved))
+        f"# Resolved scenario (from {quoted_name(loaded.scenario_file)}); rerun: {command} "
+        f"{quoted_name(out / 'scenario.yaml')}\n" + yaml_dump_typed(resolved))
     (out / "subject.yaml").write_text(
-        f"# Subject used (from {loaded.subject_file})\n" + yaml_dump_typed(loaded.subject))
+        f"# Subject used (from {quoted_name(loaded.subject_file)})\n"
+        + yaml_dump_typed(loaded.subject))

@@ -17,6 +17,7 @@ from hapc_drake.results.tables import BODY_COLUMNS, GRF_COLUMNS
 from hapc_drake.results.ticks import Ticks
 
 TICKS, CYCLES, SUMMARY = "ticks.csv", "cycles.csv", "summary.json"
+SESSION_COLUMNS = frozenset({"late_ms", "lateness_ms"})  # a rig session's ticks.csv has one
 # Column suffixes of the per-(phase, joint) arrays, in their phase-major order (ports.py).
 JOINT_PHASE_COLUMNS = [f"{j}_{p}" for p in PHASES for j in JOINT_NAMES]
 JOINT_KINDS = ("hip", "knee")  # cycles.csv names a leg's joints by kind
@@ -50,6 +51,12 @@ class TicksRead:
             raise ValueError(f"{self.folder}: missing {'; '.join(lacking)}")
 
 
+def read_header(file: Path) -> list[str]:
+    """A CSV file's header (its first row; undecodable bytes replaced)."""
+    with file.open(newline="", encoding="utf-8", errors="replace") as f:
+        return next(csv.reader(f), [])
+
+
 def read_table(file: Path) -> tuple[list[str], dict[str, list[str]], int]:
     """A CSV file's header, its columns by name and its row count, over the complete rows only
     (a session killed mid-write may leave a partial last line)."""
@@ -58,6 +65,11 @@ def read_table(file: Path) -> tuple[list[str], dict[str, list[str]], int]:
         header = next(reader, [])
         rows = [row for row in reader if len(row) == len(header)]
     return header, {name: [row[i] for row in rows] for i, name in enumerate(header)}, len(rows)
+
+
+def is_rig_session(header: list[str]) -> bool:
+    """Whether a ticks.csv header is a rig session's (its lateness columns), not a run's."""
+    return bool(SESSION_COLUMNS & set(header))
 
 
 def _numbers(cells: list[str]) -> np.ndarray | None:
@@ -82,11 +94,17 @@ class _Columns:
         self.file, self.columns, self.rows = file, columns, rows
 
     def stack(self, names: list[str], scale: float = 1.0) -> tuple[np.ndarray, list[str]]:
-        """The columns side by side (rows × len(names)), NaN and a note if any is missing."""
+        """The columns side by side (rows × len(names)), NaN and a note if any is missing, or
+        holds no finite number in any row (all NaN: nothing to draw or sum, so missing)."""
         values = {n: _numbers(self.columns[n]) for n in names if n in self.columns}
         bad = [n for n in names if values.get(n) is None]
-        if bad:
-            return np.full((self.rows, len(names)), np.nan), [_missing_columns(self.file, bad)]
+        empty = [n for n in names
+                 if n not in bad and self.rows and not np.isfinite(values[n]).any()]
+        if bad or empty:
+            notes = [_missing_columns(self.file, bad)] if bad else []
+            notes += [f"{_missing_columns(self.file, empty)} (no finite number in any row)"
+                      ] if empty else []
+            return np.full((self.rows, len(names)), np.nan), notes
         if not names:
             return np.zeros((self.rows, 0)), []
         return np.column_stack([values[n] * scale for n in names]), []

@@ -12,13 +12,17 @@ from hapc_drake.cli.common import (
     UsageError,
     animation_argument,
     claim_out,
+    confined_path,
+    confined_paths,
     mark_complete,
     read_claim,
     release_out,
     results_folder_arguments,
     subject_argument,
+    while_doing,
 )
 from hapc_drake.cli.numbers import number
+from hapc_drake.config.typed_yaml import ConfigError
 from hapc_drake.rig.lateness import LATE_CAUSES
 from hapc_drake.rig.session import INJECTABLE, Injection
 
@@ -176,29 +180,98 @@ def cmd_rig(args: argparse.Namespace) -> int:
     return EXIT_CODES[summary["rig"]["outcome"]]
 
 
+# The fields of a session's summary.json `rig` block that `hapc report` keeps, and their type.
+RIG_FIELDS: dict[str, tuple[type, ...]] = {
+    "ended": (str,), "outcome": (str,), "emulated": (list,), "timing": (dict,),
+    "lateness": (dict, type(None)), "realtime": (dict, type(None)), "faults": (list,),
+    "shutdown": (list,)}
+JSON_TYPES = {str: "a string", list: "a list", dict: "an object", type(None): "null"}
+
+
+def previous_rig(file: Path) -> dict:
+    """The `rig` block of a session's summary.json (what only the session could record: its
+    timing, faults, shutdown), checked: an unreadable or damaged file is refused naming the
+    file and the field (ConfigError, UsageError); none when there is no summary.json."""
+    from hapc_drake.config.typed_yaml import short
+
+    if not file.exists():
+        return {}
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise UsageError(f"{file}: not UTF-8 text; a session's summary.json is JSON (delete "
+                         "it to remake it from ticks.csv, without the session's own record)"
+                         ) from None
+    except json.JSONDecodeError as err:
+        raise UsageError(f"{file}: not JSON ({err.msg} at line {err.lineno}, column "
+                         f"{err.colno}); delete it to remake it from ticks.csv, without the "
+                         "session's own record") from None
+    if not isinstance(data, dict):
+        raise ConfigError(file, "(top level)", f"must be a JSON object, not {short(data)}")
+    if "rig" not in data:
+        raise ConfigError(file, "rig", "missing: not a rig session's summary (a simulation's?)")
+    rig = data["rig"]
+    if not isinstance(rig, dict):
+        raise ConfigError(file, "rig", f"must be an object, not {short(rig)}")
+    for key, kinds in RIG_FIELDS.items():
+        if key in rig and not isinstance(rig[key], kinds):
+            allowed = " or ".join(JSON_TYPES[k] for k in kinds)
+            raise ConfigError(file, f"rig.{key}", f"must be {allowed}, not {short(rig[key])}")
+    if "outcome" in rig and rig["outcome"] not in EXIT_CODES:
+        raise ConfigError(file, "rig.outcome", f"must be one of {', '.join(EXIT_CODES)}, not "
+                          f"{short(rig['outcome'])}")
+    return rig
+
+
+def report_files() -> tuple[str, ...]:
+    """The files `hapc report` writes into a session folder (some only when the data allow)."""
+    from hapc_drake.animation import ANIMATION_FILE
+    from hapc_drake.results.opensim_files import EXTERNAL_LOADS
+    from hapc_drake.results.plots import RUN_FIGURES
+    from hapc_drake.results.session_figure import FIGURE
+
+    return ("summary.json", *(name for name, _, _ in RUN_FIGURES), FIGURE, "motion.mot",
+            "controls.sto", EXTERNAL_LOADS, ANIMATION_FILE)
+
+
 def cmd_report(args: argparse.Namespace) -> int:
-    """Remake summary.json and the figures of a session folder from its files."""
+    """Remake summary.json and the figures of a session folder from its files; a folder that
+    is not a rig session's, a damaged summary.json, or a file to write that is a symbolic link
+    out of the folder is refused before anything is written."""
     from hapc_drake.config.scenario import load_scenario
+    from hapc_drake.results.ticks_csv import SESSION_COLUMNS, TICKS, is_rig_session, read_header
     from hapc_drake.rig.recording import write_session_report
 
     folder = args.folder
-    if not (folder / "ticks.csv").is_file() or not (folder / "scenario.yaml").is_file():
-        raise FileNotFoundError(f"{folder}: not a rig session folder (needs ticks.csv and "
+    if not (folder / TICKS).is_file() or not (folder / "scenario.yaml").is_file():
+        raise FileNotFoundError(f"{folder}: not a rig session folder (needs {TICKS} and "
                                 "scenario.yaml)")
+    with while_doing(f"hapc report: reading {folder / TICKS}"):
+        header = read_header(confined_path(folder, TICKS, "hapc report: reading"))
+    if not is_rig_session(header):
+        raise CommandError(f"{folder}: not a rig session folder: its {TICKS} has no "
+                           f"{' or '.join(sorted(SESSION_COLUMNS))} column (a simulation's "
+                           f"results folder? hapc plot {folder} redraws its figures); nothing "
+                           "was changed")
     claim = read_claim(folder)
     if claim is not None and claim.running():
         raise CommandError(f"{folder}: the session is still running ({claim}); report it once "
                            "it has ended")
-    loaded = load_scenario(str(folder / "scenario.yaml"))
-    previous = folder / "summary.json"
-    rig = json.loads(previous.read_text()).get("rig", {}) if previous.is_file() else {}
+    outputs = confined_paths(folder, report_files(), "hapc report: writing")
+    with while_doing(f"hapc report: reading {folder / 'summary.json'}"):
+        rig = previous_rig(outputs[0])
     rig.setdefault("ended", "unknown (no summary.json: the session did not end cleanly)")
+    loaded = load_scenario(str(confined_path(folder, "scenario.yaml", "hapc report: reading")))
     try:
-        summary = write_session_report(folder, loaded, rig, args.animation)
+        with while_doing(f"hapc report: writing the report into {folder}"):
+            summary = write_session_report(folder, loaded, rig, args.animation)
     except ValueError as err:
-        raise UsageError(str(err)) from None
-    print(f"{folder / 'summary.json'}: {summary['whole_run']['duration_s']} s of ticks, cycles "
-          f"{summary['cycles_completed']}; figures remade")
+        named = str(folder) in str(err)
+        raise UsageError(str(err) if named else f"hapc report {folder}: {err}") from None
+    whole = summary["whole_run"]
+    ticks = f"{whole['duration_s']} s of ticks" if whole else "fewer than two ticks"
+    print(f"{folder / 'summary.json'}: {ticks}, cycles {summary['cycles_completed']}; figures "
+          "remade")
     if claim is not None:
         print(f"session interrupted: {folder / INCOMPLETE} is there ({claim}): the session did "
               "not end cleanly, this report covers the ticks it recorded; the marker stays")

@@ -3,6 +3,7 @@ scheduler), each case's summary in DIR/cases/<case>/, one cases.csv, and the fig
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -11,9 +12,11 @@ from hapc_drake.cli.common import (
     ProgressLine,
     UsageError,
     claim_out,
+    confined_paths,
     mark_complete,
     reclaim_out,
     results_folder_arguments,
+    while_doing,
 )
 from hapc_drake.cli.numbers import number
 
@@ -74,40 +77,121 @@ def report_analysis(out: Path, sweep, rows: list[dict]) -> list[Path]:
     return []
 
 
+def case_metrics(file: Path) -> dict[str, float]:
+    """A finished case's metrics from its summary.json; a damaged one is refused in one line
+    naming it (UsageError), with how to run the case again."""
+    from hapc_drake.config.typed_yaml import short
+    from hapc_drake.sweep.tables import metric_values
+
+    again = "delete it to run the case again with --resume"
+    try:
+        summary = json.loads(file.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise UsageError(f"{file}: not UTF-8 text; {again}") from None
+    except json.JSONDecodeError as err:
+        raise UsageError(f"{file}: not JSON ({err.msg} at line {err.lineno}); {again}") from None
+    except OSError as err:
+        raise UsageError(f"{file}: cannot read it ({err.strerror or err}); {again}") from None
+    try:
+        metrics = metric_values(summary)
+    except (KeyError, TypeError, AttributeError) as err:
+        raise UsageError(f"{file}: not a case summary: its metrics cannot be read "
+                         f"({type(err).__name__}: {short(str(err))}); {again}") from None
+    if not all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+               for v in metrics.values()):
+        raise UsageError(f"{file}: not a case summary: a metric that is not a number; {again}")
+    return metrics
+
+
+def case_error(folder: Path) -> str:
+    """The first line of a failed case's error.txt (what cases.csv says of it)."""
+    file = folder / "error.txt"
+    try:
+        return file.read_text(encoding="utf-8", errors="replace").split("\n", 1)[0]
+    except FileNotFoundError:
+        return f"no summary.json and no error.txt in {folder} (the case's result was lost)"
+    except OSError as err:
+        return f"{file}: cannot read it ({err.strerror or err})"
+
+
+CASE_FILES = ("summary.json", "error.txt", "scenario.yaml", "subject.yaml", "results")
+SWEEP_FILES = ("cases.csv", "cases.csv.partial", "findings.json", "findings.png",
+               "personalised.json")
+
+
+def resumable(out: Path | None, resolved: str, sweep) -> Path:
+    """An earlier run's folder of this sweep, checked before anything in it is written: its
+    sweep.yaml (the manifest) there and the same spec, every finished case's summary.json
+    readable, and no file or folder the sweep writes a symbolic link out of it (refused, in one
+    line naming the file: UsageError)."""
+    from hapc_drake.sweep.plots import HEADLINE
+
+    if out is None:
+        raise UsageError("--resume needs --out DIR of an earlier run of this sweep (with its "
+                         "sweep.yaml)")
+    if not out.is_dir():
+        what = "not a folder" if out.exists() else "no such folder"
+        raise UsageError(f"--resume --out {out}: {what}; --resume needs --out DIR of an earlier "
+                         "run of this sweep")
+    manifest = out / "sweep.yaml"
+    confined_paths(out, ("sweep.yaml",), "hapc sweep --resume: reading")
+    if not manifest.is_file():
+        what = "not a file" if manifest.exists() else "missing"
+        raise UsageError(f"--resume: {manifest}: {what}; --resume needs --out DIR of an earlier "
+                         "run of this sweep (with its sweep.yaml)")
+    try:
+        earlier = manifest.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise UsageError(f"--resume: {manifest}: not UTF-8 text (damaged?); it is not this "
+                         "sweep's: choose a new --out") from None
+    except OSError as err:
+        raise UsageError(f"--resume: {manifest}: cannot read it ({err.strerror or err})") from None
+    if earlier != resolved:
+        raise UsageError(f"--resume: {manifest} is another sweep (or this one changed, or it "
+                         "is damaged); resume only the same spec, or choose a new --out")
+    doing = "hapc sweep --resume: writing"
+    confined_paths(out, (*SWEEP_FILES, *(f"sweep_{m}.png" for m in HEADLINE)), doing)
+    for case in sweep.cases:
+        confined_paths(out, (Path("cases", case.id, name) for name in CASE_FILES), doing)
+    for case in sweep.cases:  # a damaged summary is refused now, not after the cases ran
+        if (out / "cases" / case.id / "summary.json").is_file():
+            case_metrics(out / "cases" / case.id / "summary.json")
+    return out
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Check the whole sweep, run the cases still to run, write the tables and figures."""
     from hapc_drake.results.tables import write_inputs
     from hapc_drake.sweep.plots import write_sweep_figures
     from hapc_drake.sweep.runner import connect, run_cases
     from hapc_drake.sweep.spec import load_sweep, resolved_spec_yaml
-    from hapc_drake.sweep.tables import metric_values, write_cases_csv
+    from hapc_drake.sweep.tables import write_cases_csv
 
     sweep = load_sweep(args.spec)  # every case resolved and validated before anything runs
     resolved = resolved_spec_yaml(sweep)
     name = sweep.spec.name
     if args.resume:
-        if args.out is None or not (args.out / "sweep.yaml").is_file():
-            raise UsageError("--resume needs --out DIR of an earlier run of this sweep (with "
-                             "its sweep.yaml)")
-        if (args.out / "sweep.yaml").read_text(encoding="utf-8") != resolved:
-            raise UsageError(f"--resume: {args.out / 'sweep.yaml'} is another sweep (or this "
-                             "one changed); resume only the same spec, or choose a new --out")
-        out = reclaim_out(args.out, "hapc sweep")
+        out = resumable(args.out, resolved, sweep)
+        with while_doing(f"hapc sweep --resume: claiming {out}"):
+            out = reclaim_out(out, "hapc sweep")
     else:
         out = claim_out(args.out, f"{name}-sweep", args.force, "hapc sweep")
-        (out / "sweep.yaml").write_text(resolved, encoding="utf-8")
+        with while_doing(f"hapc sweep: writing {out / 'sweep.yaml'}"):
+            (out / "sweep.yaml").write_text(resolved, encoding="utf-8")
     cases_dir = out / "cases"
     todo = []
-    for case in sweep.cases:
-        folder = cases_dir / case.id
-        if (folder / "summary.json").is_file():
-            continue
-        folder.mkdir(parents=True, exist_ok=True)
-        write_inputs(folder, case.loaded, "hapc simulate")
-        keep = str(folder / "results") if args.keep_results else None
-        if keep is not None and Path(keep).exists():  # a case cut short last time: aside
-            Path(keep).rename(folder / f"results.old-{time.time_ns()}")
-        todo.append((case.id, case.loaded, keep))
+    with while_doing(f"hapc sweep: writing the cases' inputs into {cases_dir}"):
+        for case in sweep.cases:
+            folder = cases_dir / case.id
+            if (folder / "summary.json").is_file():
+                continue
+            folder.mkdir(parents=True, exist_ok=True)
+            write_inputs(folder, case.loaded, "hapc simulate")
+            keep = str(folder / "results") if args.keep_results else None
+            if keep is not None and os.path.lexists(keep):  # a case cut short last time: its
+                # folder (or a link, itself: never its target) is moved aside
+                Path(keep).rename(folder / f"results.old-{time.time_ns()}")
+            todo.append((case.id, case.loaded, keep))
     progress = SweepProgress(len(todo), args.quiet)
     where = args.scheduler or "a local Dask cluster"
     if todo:
@@ -128,7 +212,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             progress.update(result.summary is not None)
 
         try:
-            run_cases(cluster, todo, record, args.animation)
+            with while_doing(f"hapc sweep: recording the cases' results in {cases_dir}"):
+                run_cases(cluster, todo, record, args.animation)
         except KeyboardInterrupt:
             print(f"hapc: interrupted: {progress.done} of {len(todo)} cases finished; the rest "
                   f"run with `hapc sweep {args.spec} --out {out} --resume`", file=sys.stderr)
@@ -147,15 +232,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         row = {"case": case.id, "values": case.values, "seed": case.seed,
                "variant": case.variant}
         if (folder / "summary.json").is_file():
-            summary = json.loads((folder / "summary.json").read_text())
-            row.update(status="ok", metrics=metric_values(summary))
+            row.update(status="ok", metrics=case_metrics(folder / "summary.json"))
         else:
-            error = (folder / "error.txt").read_text().split("\n", 1)[0]
-            row.update(status="failed", error=error)
+            row.update(status="failed", error=case_error(folder))
         rows.append(row)
-    write_cases_csv(out / "cases.csv", sweep.paths, rows)
-    figures = write_sweep_figures(out, name, sweep.paths, rows)
-    figures += report_analysis(out, sweep, rows)
+    with while_doing(f"hapc sweep: writing the tables and figures into {out}"):
+        write_cases_csv(out / "cases.csv", sweep.paths, rows)
+        figures = write_sweep_figures(out, name, sweep.paths, rows)
+        figures += report_analysis(out, sweep, rows)
     mark_complete(out)
     failed = [r["case"] for r in rows if r["status"] != "ok"]
     print(f"wrote {out / 'cases.csv'} ({len(rows)} cases, {len(failed)} failed) and "
