@@ -23,8 +23,8 @@ from hapc_drake.cli.common import (
 )
 from hapc_drake.cli.numbers import number
 from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.rig.injection import INJECTABLE, Injection
 from hapc_drake.rig.lateness import LATE_CAUSES
-from hapc_drake.rig.session import INJECTABLE, Injection
 
 EMULATE_CHOICES = ("both", "exo", "stimulator")
 

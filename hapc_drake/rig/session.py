@@ -10,7 +10,6 @@ import signal
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +23,7 @@ from hapc_drake.controller import connect_station, make_controller
 from hapc_drake.ports import N_JOINTS
 from hapc_drake.results.tables import write_inputs
 from hapc_drake.rig.drivers.timing import STEP_END_S
+from hapc_drake.rig.injection import INJECTABLE, Injection
 from hapc_drake.rig.lateness import LatenessPolicy, budgets_for
 from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.recording import (
@@ -50,58 +50,6 @@ FULL_COLLECTIONS_HELD = 2**31 - 1  # gc's third threshold during the loop: no fu
 LOG_STATUS_EVERY_S = 5.0   # a plain status line when stderr is not a terminal (a log)
 
 # Faults a user (or a test) can inject into emulated devices: name → (device, what it does).
-INJECTABLE = {
-    "electrode": ("stimulator", "electrode error on a channel (electrode:N, default 0)"),
-    "stimulator-silence": ("stimulator", "the stimulator stops answering"),
-    "stimulator-garbage": ("stimulator", "the stimulator's answers get corrupted"),
-    "exo-silence": ("exo", "the exoskeleton stops sending status"),
-    "exo-late": ("exo", "the last frame of each status cycle comes 40 ms late"),
-    "exo-corrupt": ("exo", "a malformed status frame"),
-    "stall": (None, "the loop is held up MS ms before a tick, as by a busy machine (stall:MS@S)"),
-}
-
-
-@dataclass(frozen=True)
-class Injection:
-    """One fault to inject at a session time (s)."""
-
-    kind: str
-    at_s: float
-    channel: int = 0  # electrode: the scenario channel
-    stall_ms: float = 0.0  # stall: how long the loop is held up
-
-    @classmethod
-    def parse(cls, text: str) -> Injection:
-        """`KIND@SECONDS`, `electrode:CHANNEL@SECONDS` or `stall:MS@SECONDS`; ValueError naming
-        what is allowed."""
-        what, sep, when = text.partition("@")
-        kind, _, arg = what.partition(":")
-        allowed = ", ".join(f"{k}@S" for k in INJECTABLE)
-        at = _number(when)
-        stall = _number(arg) if kind == "stall" else math.nan
-        if not sep or kind not in INJECTABLE or not math.isfinite(at) or at < 0 or (
-                arg and kind not in ("electrode", "stall")) or (
-                kind == "electrode" and arg and not arg.isdigit()) or (
-                kind == "stall" and not 0 < stall <= MAX_STALL_MS):
-            raise ValueError(f"--inject {text[:SHOWN_CHARS]}: must be KIND@SECONDS with KIND "
-                             f"one of {allowed} (electrode:N@S for channel N, stall:MS@S with "
-                             f"0 < MS <= {MAX_STALL_MS:g}) and SECONDS >= 0")
-        return cls(kind, at, int(arg) if kind == "electrode" and arg else 0,
-                   stall if kind == "stall" else 0.0)
-
-
-MAX_STALL_MS = 5000.0
-SHOWN_CHARS = 80  # of a bad --inject value, in its error
-
-
-def _number(text: str) -> float:
-    """`text` as a float, NaN if it is not one."""
-    try:
-        return float(text)
-    except ValueError:
-        return math.nan
-
-
 def apply_injection(injection: Injection, devices: RigDevices, loop: HeldLoop) -> None:
     """Inject a fault into an emulated device (or hold up the loop, `stall`) now."""
     stim, exo = devices.emulated.get("stimulator"), devices.emulated.get("exo")
