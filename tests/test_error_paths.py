@@ -121,3 +121,17 @@ def test_an_error_no_check_foresaw_ends_in_one_line_naming_the_command():
     assert "\n" not in line and "unexpected ValueError" in line and "HAPC_TRACEBACK" in line
     assert len(line) < LONGEST_LINE
     assert "nested too deeply" in unexpected("report", RecursionError())
+
+
+@pytest.mark.parametrize("address", ["tcp://10.0.0.5:99999", "not an address", "http://h:1"])
+def test_a_malformed_scheduler_address_is_refused_at_once(tmp_path, address):
+    refused_quickly(tmp_path, ["sweep", "personalise_pilot", "--scheduler", address,
+                               "--out", "out"], ["--scheduler", "HOST:PORT"])
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path):
+    refused_quickly(tmp_path, ["sweep", "personalise_pilot", "--scheduler", "tcp://127.0.0.1:1",
+                               "--out", "out"], ["--scheduler tcp://127.0.0.1:1",
+                                                 "no Dask scheduler answered"])
+    assert not (tmp_path / "out").exists()

@@ -159,6 +159,16 @@ def resumable(out: Path | None, resolved: str, sweep) -> Path:
     return out
 
 
+def _scheduler(text: str) -> str:
+    """argparse's type for --scheduler (the check without importing the runner's Dask)."""
+    from hapc_drake.sweep.runner import scheduler_address
+
+    try:
+        return scheduler_address(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Check the whole sweep, run the cases still to run, write the tables and figures."""
     from hapc_drake.results.tables import write_inputs
@@ -169,6 +179,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     sweep = load_sweep(args.spec)  # every case resolved and validated before anything runs
     resolved = resolved_spec_yaml(sweep)
+    # a scheduler given is reached before anything is written
+    cluster = connect(args.scheduler, args.workers) if args.scheduler else None
     name = sweep.spec.name
     if args.resume:
         out = resumable(args.out, resolved, sweep)
@@ -195,7 +207,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     progress = SweepProgress(len(todo), args.quiet)
     where = args.scheduler or "a local Dask cluster"
     if todo:
-        cluster = connect(args.scheduler, args.workers)
+        cluster = cluster or connect(args.scheduler, args.workers)
         print(f"sweep {name} ({sweep.file}): {len(sweep.cases)} cases, {len(todo)} to run on "
               f"{where} with {cluster.workers} worker(s); results in {out}")
         overhead = []
@@ -225,6 +237,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             print(f"per-case overhead (build, first tick, summary; median): "
                   f"{overhead[len(overhead) // 2]:.2f} s")
     else:
+        if cluster is not None:
+            cluster.close()
         print(f"sweep {name}: all {len(sweep.cases)} cases already have a summary in {out}")
     rows = []
     for case in sweep.cases:
@@ -264,7 +278,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                        "personalise_pilot) or a path to a sweep YAML file")
     results_folder_arguments(sweep, "results/<name>-sweep-<date-time>; with --resume, the "
                              "earlier run's folder")
-    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS", type=_scheduler,
                        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a "
                        "LocalCluster on this machine); its workers need hapc-drake installed "
                        "and, with --keep-results, this folder on a shared filesystem")

@@ -6,6 +6,7 @@ as its resolved scenario and comes back as its small summary (the logs stay in t
 import contextlib
 import logging
 import os
+import re
 import signal
 import time
 import traceback
@@ -14,7 +15,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hapc_drake.cli.common import CommandError
 from hapc_drake.config.scenario import LoadedScenario
+from hapc_drake.config.typed_yaml import clipped, short
 
 
 @dataclass
@@ -76,13 +79,35 @@ class Cluster:
             self.local.close()
 
 
+SCHEDULER_ADDRESS = re.compile(r"(?:(tcp|tls|ucx)://)?([A-Za-z0-9._-]+|\[[0-9A-Fa-f:.]+\])"
+                               r":(\d{1,5})")
+SCHEDULER_SCHEMES = ("tcp", "tls", "ucx")
+CONNECT_TIMEOUT_S = 10
+
+
+def scheduler_address(text: str) -> str:
+    """`--scheduler`'s value checked: [SCHEME://]HOST:PORT, SCHEME one of SCHEDULER_SCHEMES
+    (default tcp), PORT 1 to 65535; ValueError (argparse's one line) otherwise."""
+    match = SCHEDULER_ADDRESS.fullmatch(text)
+    if match is None or not 0 < int(match.group(3)) < 65536:
+        raise ValueError(f"must be [SCHEME://]HOST:PORT with SCHEME one of "
+                         f"{', '.join(SCHEDULER_SCHEMES)} and PORT 1 to 65535, e.g. "
+                         f"tcp://10.0.0.5:8786 (got {short(text)})")
+    return text
+
+
 def connect(scheduler: str | None, workers: int | None) -> Cluster:
-    """A client of the scheduler at `scheduler` (tcp://HOST:PORT), or of a new LocalCluster of
-    `workers` single-threaded processes (default: one per CPU)."""
+    """A client of the scheduler at `scheduler` (scheduler_address), or of a new LocalCluster
+    of `workers` single-threaded processes (default: one per CPU); a scheduler that does not
+    answer within CONNECT_TIMEOUT_S is a CommandError."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        client = Client(scheduler, timeout="10s")
+        try:
+            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except (OSError, TimeoutError, ValueError) as err:
+            raise CommandError(f"--scheduler {scheduler}: no Dask scheduler answered within "
+                               f"{CONNECT_TIMEOUT_S} s ({clipped(str(err), 120)})") from None
         return Cluster(client, None, len(client.scheduler_info()["workers"]))
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # the workers inherit it
     n = workers or len(os.sched_getaffinity(0))
