@@ -11,19 +11,31 @@ import yaml
 
 from hapc_drake.config.scenario import ControllerConfig
 from hapc_drake.config.subject import SIDES
+from hapc_drake.config.typed_yaml import clipped, parse_yaml
 from hapc_drake.results.plots import RunLabels
 
 SCENARIO = "scenario.yaml"
 
 
+def yaml_text(text: str, file: Path) -> object:
+    """A results folder's YAML, bounded as every input file is (parse_yaml)."""
+    return parse_yaml(text, file)
+
+
+def json_text(text: str, file: Path) -> object:
+    """A results folder's JSON."""
+    return json.loads(text)
+
+
 def read_mapping(file: Path, parse) -> tuple[dict, str | None]:
-    """The file's top-level mapping, and why not (None if it was read)."""
+    """The file's top-level mapping, and why not (None if it was read); `parse(text, file)`
+    (yaml_text, json_text) reads the text."""
     if not file.is_file():
         return {}, f"{file.name} missing"
     try:
-        data = parse(file.read_text(encoding="utf-8"))
+        data = parse(file.read_text(encoding="utf-8"), file)
     except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as err:
-        return {}, f"{file.name} unreadable ({str(err).splitlines()[0]})"
+        return {}, f"{file.name} unreadable ({clipped(str(err), 120)})"
     if not isinstance(data, dict):
         return {}, f"{file.name} holds no mapping"
     return data, None
@@ -60,8 +72,8 @@ def ticks_channels(header: list[str]) -> tuple[str, ...]:
 def folder_labels(folder: Path, header: list[str]) -> tuple[RunLabels, list[str]]:
     """The labels of the run in `folder` (ticks.csv's `header` given) and a note for each
     one that is not the scenario's own."""
-    scenario, unread = read_mapping(folder / SCENARIO, yaml.safe_load)
-    summary, _ = read_mapping(folder / "summary.json", json.loads)
+    scenario, unread = read_mapping(folder / SCENARIO, yaml_text)
+    summary, _ = read_mapping(folder / "summary.json", json_text)
     notes = [] if unread is None else [f"{unread}: names from summary.json and ticks.csv, "
                                        "defaults for the bands"]
 

@@ -3,15 +3,12 @@ drawn again from its data files (never the simulation) by the functions that dre
 (`hapc simulate`, a compare variant, a sweep's kept case) or a rig session, a comparison with
 its variants, a sweep with its kept cases — with a note for each figure that cannot be."""
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from hapc_drake.results.folder_labels import folder_labels, read_mapping
+from hapc_drake.results.folder_labels import folder_labels, json_text, read_mapping, yaml_text
 from hapc_drake.results.plots import (
     COMPARISON_KEYS,
     RunLabels,
@@ -84,7 +81,7 @@ def run_folder(folder: Path, where: Path) -> FolderFigures:
 
 def _session_draw(folder: Path, channels: list[str], notes: list[str]) -> list:
     """rig_session.png's draw, with the thresholds the session's summary.json recorded."""
-    summary, unread = read_mapping(folder / "summary.json", json.loads)
+    summary, unread = read_mapping(folder / "summary.json", json_text)
     rig = summary.get("rig") if isinstance(summary.get("rig"), dict) else {}
     try:
         late_after = float(rig["timing"]["late_after_ms"])
@@ -154,7 +151,7 @@ def sweep_folder(folder: Path, where: Path) -> FolderFigures:
     from hapc_drake.sweep.plots import HEADLINE, figure_findings, write_sweep_figures
     from hapc_drake.sweep.tables import read_cases_csv
 
-    spec, _ = read_mapping(folder / "sweep.yaml", yaml.safe_load)
+    spec, _ = read_mapping(folder / "sweep.yaml", yaml_text)
     name = spec.get("name") if isinstance(spec.get("name"), str) else folder.name
     found = FolderFigures(folder, f"sweep {name}", where)
     paths, rows = [], []
