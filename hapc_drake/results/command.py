@@ -65,7 +65,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         try:
             for f in folders:
                 for name in (name for names, _ in f.draws for name in names):
-                    check_out_file(confined_path(folder, f.where / name, "redrawing"),
+                    check_out_file(confined_path(folder, f.where / name, "hapc plot: redrawing"),
                                    "redrawing")
         except UsageError as err:
             raise UsageError(f"{err} (or draw the figures elsewhere with --out)") from None
