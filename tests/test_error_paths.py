@@ -90,6 +90,7 @@ def test_a_text_file_named_as_a_subject_is_not_echoed(tmp_path):
     result = refused_quickly(tmp_path, ["simulate", "high_low_error", "--subject", "notes.txt",
                                         "--out", "out"], ["notes.txt", "mapping"])
     assert len(result.stderr) < LONGEST_LINE + 1  # one short line, not the file
+    assert "line of a file" not in result.stderr and "characters, not YAML fields" in result.stderr
 
 
 def test_an_oversized_sweep_grid_is_refused_before_any_per_value_work(tmp_path):

@@ -272,8 +272,10 @@ def _check_keys(raw: Any, schema: Any, path: str, file: Path) -> None:
     if cls is None:
         return
     if not isinstance(raw, dict):
+        got = (f"text of {len(raw)} characters, not YAML fields" if not path and
+               isinstance(raw, str) else short(raw))  # a whole file is never quoted
         raise ConfigError(file, path or "<top>",
-                          f"must be a mapping of {cls.__name__} fields (got {short(raw)})")
+                          f"must be a mapping of {cls.__name__} fields (got {got})")
     hints = typing.get_type_hints(cls)
     for key, item in raw.items():
         where = f"{path}.{key}" if path else str(key)

@@ -86,7 +86,7 @@ def _parse(file: Path, need: list[str]) -> tuple[dict[str, list[float]], list[in
     names = [h.strip() for h in header]
     for name in need:
         if name not in names:
-            raise RecordingError(file, name, f"missing from the header {names} (line "
+            raise RecordingError(file, name, f"missing from the header {short(names)} (line "
                                  f"{header_line}); a recording needs the columns {allowed}")
         if names.count(name) > 1:
             raise RecordingError(file, name, f"appears {names.count(name)} times in the header")

@@ -18,7 +18,7 @@ from hapc_drake.cli.common import one_line
 from hapc_drake.config.data_files import models_dir
 from hapc_drake.config.subject import SIDES, MuscleParams, Subject, channel_group, load_subject
 from hapc_drake.config.subject import validate_subject as _validate_subject
-from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.config.typed_yaml import ConfigError, clipped, short
 from hapc_drake.identification.model import MUSCLE_FIELDS
 
 # Mapping of a new channel to the multibody model (and our recruitment assumption, README).
@@ -62,8 +62,8 @@ def base_entry(channel: str, subject_file: Path | None) -> tuple[MuscleParams, s
     problem = channel_problem(channel)
     if problem is not None:
         where = subject_file if subject_file is not None else "--muscle"
-        raise ConfigError(where, f"muscles.{channel}", f"not in the file, and a new entry "
-                          f"needs {problem} (got {channel!r})")
+        raise ConfigError(where, f"muscles.{clipped(channel, 60)}", f"not in the file, and a "
+                          f"new entry needs {problem} (got {short(channel)})")
     mapping = GROUPS[channel_group(channel)]
     pilot = pilot_entry(channel)
     if pilot is not None:
