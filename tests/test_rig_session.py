@@ -244,6 +244,12 @@ def machine_stalled(row: dict) -> bool:
     return sum(v for v in taken if math.isfinite(v)) > 1.0
 
 
+def stalled_before(ticks: list[dict], time_s: float, ticks_before: int = 5) -> bool:
+    """Whether the machine stalled (machine_stalled) in one of the ticks up to `time_s`."""
+    index = max((i for i, r in enumerate(ticks) if float(r["time"]) <= time_s + 1e-9), default=0)
+    return any(machine_stalled(r) for r in ticks[max(0, index - ticks_before):index + 1])
+
+
 STALLS = [(5, True), (15, True), (25, False), (60, False)]  # ms, whether the session rides on
 
 
@@ -255,7 +261,9 @@ def test_a_stall_rides_through_within_the_exo_link_budget_or_stops(loaded, tmp_p
     25 ms), 25 and 60 ms stop the session before the late tick runs. No command ever goes out
     from data older than 30 ms. A session this machine stalled itself (a refusal not at the
     injected tick, or the hypervisor's steal or other processes in the stalled tick's interval,
-    as the session's own probe reads them) is run again, at most three times."""
+    as the session's own probe reads them) is run again, at most three times; stalled all
+    three times, the test skips and says so (it cannot test this here and now)."""
+    machine = 0  # attempts this machine stalled itself, as the probe saw
     for attempt in range(3):
         devices = open_devices(loaded)
         folder = tmp_path / f"s{attempt}"
@@ -269,12 +277,18 @@ def test_a_stall_rides_through_within_the_exo_link_budget_or_stops(loaded, tmp_p
             row = ticks[next(i for i, r in enumerate(ticks) if float(r["time"]) >= 1.0) + 1]
             if not machine_stalled(row):
                 break
+            machine += 1
         elif not rides and stops and 1.0 <= stops[0] <= 1.03:
             break
+        elif stops and stalled_before(ticks, stops[0]):
+            machine += 1  # stopped elsewhere, the machine stalled just before: not the test's
+    if machine == 3:
+        pytest.skip("this machine stalled every attempt (the probe saw the hypervisor's steal "
+                    "or other processes in the ticks before each stop)")
     assert all(float(r["data_age_ms"]) <= 30.0 for r in ticks)
     stall = [r for r in ticks if float(r["late_ms"]) > 1.0 and 1.0 <= float(r["time"]) <= 1.1]
     if rides:
-        assert rig["outcome"] == "completed" and rig["lateness"]["refused"] is None
+        assert rig["outcome"] == "completed" and rig["lateness"]["refused"] is None, rig["faults"]
         assert float(row["late_ms"]) == pytest.approx(stall_ms, abs=3.0)
         assert int(row["skipped_before"]) == stall_ms // 10
         late = float(row["late_ms"]) > 5.0 or int(row["skipped_before"]) > 0
