@@ -16,6 +16,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from test_bad_inputs import assert_refused
 
 from hapc_drake.config import model_files as folder_check
 from hapc_drake.config import model_plausibility as plausibility
@@ -41,17 +42,6 @@ def hapc(*args: str, cwd: Path, python: list[str] | None = None) -> subprocess.C
     command = python or [sys.executable, "-m", "hapc_drake.cli"]
     return subprocess.run([*command, *args], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=300)
-
-
-def assert_refused(result: subprocess.CompletedProcess, words: list[str]) -> None:
-    """Exit 2, one `hapc: error:` line holding every word, and no traceback."""
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert result.returncode == 2, result.stderr
-    assert "Traceback" not in result.stderr, result.stderr
-    errors = [line for line in lines if line.startswith("hapc: error:")]
-    assert len(errors) == 1 and len(lines) == 1, result.stderr
-    for word in words:
-        assert word in errors[0], (word, errors[0])
 
 
 def contents(folder: Path) -> dict[str, bytes]:

@@ -27,7 +27,13 @@ from hapc_drake.config.model_folder import (
     SEGMENTS_FILE,
     SIDES,
 )
-from hapc_drake.config.typed_yaml import Checker, ConfigError, load_typed, short
+from hapc_drake.config.typed_yaml import (
+    Checker,
+    ConfigError,
+    load_typed,
+    read_bounded_text,
+    short,
+)
 
 MAX_FILE_BYTES = 1_000_000  # a model folder's file (model.json, the largest, is ~23 KB)
 SDF_SIDE_LINKS = ("femur", "tibia", "foot", "exo_thigh", "exo_shank")
@@ -49,17 +55,7 @@ def _missing(check: Checker, field: str, what: str) -> ConfigError:
 
 def _text(file: Path, holds: str) -> str:
     """The file's text: at most MAX_FILE_BYTES, UTF-8, not empty (`holds`: what it must)."""
-    try:
-        size = file.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ConfigError(file, "<top>", f"is {size} bytes; a model folder's file is at "
-                              f"most {MAX_FILE_BYTES}")
-        text = file.read_bytes().decode("utf-8")
-    except PermissionError:
-        raise ConfigError(file, "<top>", "cannot be read: permission denied") from None
-    except UnicodeDecodeError as err:
-        raise ConfigError(file, "<top>", f"is not UTF-8 text ({err.reason} at byte "
-                          f"{err.start})") from None
+    text = read_bounded_text(file, MAX_FILE_BYTES, "a model folder's file")
     if not any(line.strip() and not line.lstrip().startswith("#") for line in text.splitlines()):
         raise ConfigError(file, "<top>", f"is empty; it must hold {holds}")
     return text

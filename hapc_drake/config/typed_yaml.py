@@ -209,18 +209,22 @@ def _read_yaml(file: Path) -> Any:
         raise ConfigError(file, "<top>", "is a folder, not a YAML file")
     if not file.is_file():
         raise FileNotFoundError(f"{file}: no such file")
+    return parse_yaml(read_bounded_text(file, MAX_YAML_BYTES, "a YAML file here"), file)
+
+
+def read_bounded_text(file: Path, limit: int, what: str) -> str:
+    """The file's UTF-8 text, at most `limit` bytes (`what` the file is, for the message);
+    ConfigError naming the file otherwise."""
     try:
         size = file.stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise ConfigError(file, "<top>", f"is {size} bytes (a YAML file here is at most "
-                              f"{MAX_YAML_BYTES})")
-        text = file.read_bytes().decode("utf-8")
-    except PermissionError as err:
-        raise ConfigError(file, "<top>", "cannot be read: permission denied") from err
+        if size > limit:
+            raise ConfigError(file, "<top>", f"is {size} bytes ({what} is at most {limit})")
+        return file.read_bytes().decode("utf-8")
+    except PermissionError:
+        raise ConfigError(file, "<top>", "cannot be read: permission denied") from None
     except UnicodeDecodeError as err:
         raise ConfigError(file, "<top>", f"is not UTF-8 text ({err.reason} at byte "
-                          f"{err.start})") from err
-    return parse_yaml(text, file)
+                          f"{err.start})") from None
 
 
 def _dataclass_of(annotation: Any) -> type | None:
