@@ -127,8 +127,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     replay = sub.add_parser(
         "replay", help="serve a results folder's animation.html (or a rig session's live "
         "view, --view) in the browser",
-        description="Serve DIR/animation.html (the run as a Meshcat recording, written by "
-        "simulate, compare, sweep --keep-results, rig and report) on a local HTTP port and "
+        description="Serve DIR/animation.html (the run as a self-contained page, written "
+        "by simulate, compare, sweep --keep-results, rig and report) on a local HTTP port and "
         "print its URL; Ctrl-C stops. The file also opens offline, straight from disk. With "
         "--view, play DIR/ticks.csv (a rig session's) through the operator's live view "
         "instead, at real time × --speed: playback starts when the page opens and stops at "

@@ -1,7 +1,7 @@
-"""The scene of `scene.py` on a Meshcat: each muscle's segments as thin cylinders (the ones
-within one body ride on that body's frame, the ones between two bodies are stretched between
-them every frame), the reference markers as spheres, and the camera looking at the walker from
-its right. Drawn from joint angles, live or into a recording."""
+"""The live view's scene (`hapc simulate --meshcat`) of `scene.py` on a Meshcat: each muscle's
+segments as thin cylinders (the ones within one body ride on that body's frame, the ones
+between two bodies are stretched between them every frame), the reference markers as spheres,
+and the camera looking at the walker from its right. Drawn from joint angles."""
 
 import logging
 from dataclasses import dataclass
@@ -30,8 +30,8 @@ TARGET_M = (0.0, 0.0, 0.55)  # about the knees (the pelvis is held 1 m above the
 
 
 def quiet_meshcat(params: MeshcatParams) -> Meshcat:
-    """A Meshcat server that does not log its own 'listening' line (the commands say what they
-    need to: the live view's URL; nothing for each animation written)."""
+    """A Meshcat server that does not log its own 'listening' line (the command says what it
+    needs to: the live view's URL)."""
     drake_log = logging.getLogger("drake")
     level = drake_log.level
     drake_log.setLevel(logging.WARNING)
@@ -110,28 +110,23 @@ class Overlay:
                 for b in bodies}
 
     def draw(self, q: np.ndarray, q_ref: np.ndarray, colours: dict[int, np.ndarray],
-             time: float | None = None, pelvis_height_m: float = PELVIS_HEIGHT_M) -> None:
+             pelvis_height_m: float = PELVIS_HEIGHT_M) -> None:
         """Draw the walker's muscles at joint angles q and the reference posture q_ref (rad,
         joint order), the pelvis at `pelvis_height_m` (on the treadmill), and colour the
-        channels in `colours` (channel index → RGB; the others keep theirs). With `time` (s),
-        into the Meshcat's recording at that time instead."""
+        channels in `colours` (channel index → RGB; the others keep theirs)."""
         X = self._poses(q, self.needed, pelvis_height_m)
         for body in self.moving:
-            self.meshcat.SetTransform(f"{ROOT}/{body}", X[body], time)
+            self.meshcat.SetTransform(f"{ROOT}/{body}", X[body])
         for span in self.spans:
             pose, length = segment_pose(X[span.start[0]] @ span.start[1],
                                         X[span.end[0]] @ span.end[1])
-            self.meshcat.SetTransform(span.path, pose, time)
-            self.meshcat.SetProperty(span.path, "scale", [1.0, 1.0, length], time)
+            self.meshcat.SetTransform(span.path, pose)
+            self.meshcat.SetProperty(span.path, "scale", [1.0, 1.0, length])
         for m, rgb in colours.items():
             for path in self.segments[m]:
-                if time is None:  # live: Meshcat's own colour property (RGBA)
-                    self.meshcat.SetProperty(f"{path}/<object>", "color", [*rgb, 1.0])
-                else:  # recorded: a three.js colour track on the material
-                    self.meshcat.SetProperty(f"{path}/<object>", "material.color", list(rgb),
-                                             time)
+                self.meshcat.SetProperty(f"{path}/<object>", "color", [*rgb, 1.0])
         X = self._poses(q_ref, TIBIAS.values(), pelvis_height_m)
         for leg, tibia in TIBIAS.items():
             for joint, point in (("knee", np.zeros(3)), ("ankle", self.ankle)):
                 self.meshcat.SetProperty(f"{ROOT}/reference/{leg}_{joint}", "position",
-                                         list(X[tibia] @ point), time)  # a sphere: no turn
+                                         list(X[tibia] @ point))  # a sphere: no turn
