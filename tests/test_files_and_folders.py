@@ -222,7 +222,8 @@ def test_a_symlinked_subject_file_is_written_through(tmp_path, recording):
     assert real.read_bytes() != old and b"hapc identify wrote muscles.hamstrings_r" in \
         real.read_bytes()
     assert real.stat().st_mode & 0o777 == 0o640
-    (backup,) = real.parent.glob("me.yaml.bak-*")  # beside the real file, not the link
+    (backup,) = real.parent.glob("me.yaml.bak*")  # beside the real file, not the link
+    assert backup.name == "me.yaml.bak"
     assert backup.read_bytes() == old
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.png", "me.yaml", "subjects"]
 

@@ -75,8 +75,9 @@ def test_identify_into_an_existing_file_keeps_a_backup(flow, tmp_path, capsys):
     assert main(["identify", str(rec), "--muscle", "hamstrings_r", "--subject", str(subject),
                  "--starts", "1", "--figure", str(tmp_path / "fit.png")]) == 0
     out = capsys.readouterr().out
-    backups = list(tmp_path.glob("pilot.yaml.bak-*"))
-    assert len(backups) == 1 and f"backup of the old file: {backups[0]}" in out
+    backups = list(tmp_path.glob("pilot.yaml.bak*"))
+    assert backups == [tmp_path / "pilot.yaml.bak"]
+    assert f"backup of the old file: {backups[0]}" in out
     assert load_subject(backups[0]) == old
     new = load_subject(subject)
     assert {k: v for k, v in new.muscles.items() if k != "hamstrings_r"} == {

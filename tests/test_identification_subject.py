@@ -1,5 +1,6 @@
-"""Writing identified values into a subject file: created when absent, other muscles and
-fields untouched, a backup of the old file, validated before writing, round-trips."""
+"""Writing identified values into a subject file: created when absent (with the pilot's other
+muscles), other muscles and fields untouched, one backup of the previous version, validated
+before writing, round-trips."""
 
 import dataclasses as dc
 import shutil
@@ -32,10 +33,14 @@ def test_new_file_gets_the_mapping_from_the_channel_name(tmp_path, channel, join
     assert "pilot" in source
     update = update_subject(file, channel, dc.replace(base, **FITTED))
     assert update.backup is None
-    loaded = load_subject(file)
-    assert list(loaded.muscles) == [channel] and loaded.name == "new"
+    loaded, pilot = load_subject(file), load_subject(PILOT)
+    assert set(loaded.muscles) == set(pilot.muscles) and loaded.name == "new"
     assert loaded.muscles[channel] == update.muscle == rounded(dc.replace(base, **FITTED))
-    assert "placeholders" in file.read_text()
+    assert {k: v for k, v in loaded.muscles.items() if k != channel} == {
+        k: v for k, v in pilot.muscles.items() if k != channel}   # the pilot's until identified
+    assert (loaded.mass_kg, loaded.sex) == (80.0, "unknown")
+    text = file.read_text()
+    assert "placeholders" in text and "start as the bundled pilot's" in text
 
 
 def test_existing_file_keeps_other_muscles_and_fields_and_is_backed_up(tmp_path):
@@ -48,7 +53,7 @@ def test_existing_file_keeps_other_muscles_and_fields_and_is_backed_up(tmp_path)
     update = update_subject(file, "quadriceps_r",
                             dc.replace(base, **FITTED, recruitment=0.99, joint="hip"))
     assert update.backup is not None and update.backup.read_text() == old_text
-    assert update.backup.name.startswith("pilot.yaml.bak-")
+    assert update.backup == tmp_path / "pilot.yaml.bak"
     new = load_subject(file)
     assert {k: v for k, v in new.muscles.items() if k != "quadriceps_r"} == {
         k: v for k, v in old.muscles.items() if k != "quadriceps_r"}
@@ -60,10 +65,25 @@ def test_existing_file_keeps_other_muscles_and_fields_and_is_backed_up(tmp_path)
     assert (new.name, new.mass_kg, new.height_m) == (old.name, old.mass_kg, old.height_m)
     assert new.muscles["quadriceps_r"] == update.muscle              # round trip
     assert file.read_text().startswith("# The pilot subject")       # comments kept
+    before_second = file.read_text()
     second = update_subject(file, "hamstrings_r", dc.replace(new.muscles["hamstrings_r"],
                                                              t_fat_s=70.0))
-    assert second.backup != update.backup and second.backup.exists()
+    assert second.backup == update.backup and second.backup.read_text() == before_second
     assert load_subject(file).muscles["quadriceps_r"] == update.muscle
+
+
+def test_eight_updates_leave_one_backup_of_the_previous_version(tmp_path):
+    file = tmp_path / "my.yaml"
+    base, _ = base_entry("quadriceps_r", file)
+    versions = []
+    for i in range(8):
+        versions.append(file.read_text() if file.exists() else None)
+        update_subject(file, "quadriceps_r", dc.replace(base, **{**FITTED, "t_fat_s": 50.0 + i}))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yaml", "my.yaml.bak"]
+    assert (tmp_path / "my.yaml.bak").read_text() == versions[-1]
+    assert load_subject(tmp_path / "my.yaml.bak").muscles["quadriceps_r"].t_fat_s == 56.0
+    assert load_subject(file).muscles["quadriceps_r"].t_fat_s == 57.0
+    assert file.read_text().count("hapc identify wrote muscles.quadriceps_r") == 8
 
 
 def test_invalid_values_or_files_are_refused_untouched(tmp_path):

@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hapc_drake.config.data_files import SHARED_REFERENCE
+from hapc_drake.config.data_files import reference_dir
 
-DEFAULT_OSIM = SHARED_REFERENCE / "gait10dof18musc.osim"
-DEFAULT_MOT = SHARED_REFERENCE / "subject01_walk_IK.mot"
+MODEL_FILE = "gait10dof18musc.osim"  # in `reference_dir()`, with the walking motion
+MOTION_FILE = "subject01_walk_IK.mot"
 
 DURATION_S = 70.2  # the 64-cycle scenario
 QUICK_S = 5.0
@@ -281,14 +281,15 @@ def run_opensim_peer(osim_path: Path, duration_s: float = DURATION_S, rate_hz: f
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--osim", type=Path, default=DEFAULT_OSIM,
-                        help=f"the gait10dof18musc model (default {DEFAULT_OSIM})")
+    folder = reference_dir()
+    parser.add_argument("--osim", type=Path, default=folder / MODEL_FILE,
+                        help=f"the gait10dof18musc model (default {folder / MODEL_FILE})")
     parser.add_argument("--duration", type=float, default=DURATION_S,
                         help=f"simulated seconds (default {DURATION_S}, the 64 cycles)")
     parser.add_argument("--quick", action="store_true", help=f"simulate {QUICK_S} s only")
     parser.add_argument("--rate", type=float, default=RATE_HZ, help="controller rate, Hz")
-    parser.add_argument("--reference-mot", type=Path, default=DEFAULT_MOT,
-                        help=f"IK .mot giving the reference cycle (default {DEFAULT_MOT})")
+    parser.add_argument("--reference-mot", type=Path, default=folder / MOTION_FILE,
+                        help=f"IK .mot giving the reference cycle (default {folder / MOTION_FILE})")
     parser.add_argument("--sine", action="store_true", help="use sinusoids as the reference")
     parser.add_argument("--no-controller", action="store_true",
                         help="plain forward simulation with constant controls, no Python loop")

@@ -256,10 +256,12 @@ def case_sweep_throughput(quick: bool) -> dict:
 def case_opensim(osim: Path, duration_s: float) -> dict:
     """The OpenSim peer (see hapc_drake.bench.opensim_peer), following the same reference motion
     when it is at hand; raises PeerUnavailable without opensim."""
-    from hapc_drake.bench.opensim_peer import DEFAULT_MOT, run_opensim_peer
+    from hapc_drake.bench.opensim_peer import MOTION_FILE, run_opensim_peer
+    from hapc_drake.config.data_files import reference_dir
 
+    motion = reference_dir() / MOTION_FILE
     result = run_opensim_peer(osim, duration_s=duration_s,
-                              reference_mot=DEFAULT_MOT if DEFAULT_MOT.is_file() else None)
+                              reference_mot=motion if motion.is_file() else None)
     result.setdefault("wall_s_median", result.get("wall_s"))
     return result
 

@@ -3,13 +3,29 @@
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
 SOURCE_ROOT = Path(__file__).resolve().parents[2]  # the checkout, when run from source
 # OpenSim's reference files (CC BY 3.0) beside the checkout, as the workplace lays them out;
 # never copied into the package, only used where a benchmark or test needs them.
-SHARED_REFERENCE = SOURCE_ROOT.parent / "shared" / "reference"
+REFERENCE_ENV = "HAPC_REFERENCE_DIR"
+REFERENCE_BESIDE = Path("..") / "shared" / "reference"  # from the checkout (the README's)
+
+
+def reference_dir() -> Path:
+    """The folder of OpenSim's reference files: $HAPC_REFERENCE_DIR if set, else
+    ../shared/reference from the working folder if it is there, else beside the source
+    checkout if run from one and it is there; else the working folder's (where to put them)."""
+    if os.environ.get(REFERENCE_ENV):
+        return Path(os.environ[REFERENCE_ENV]).absolute()
+    here = (Path.cwd() / REFERENCE_BESIDE).resolve()
+    if here.is_dir():
+        return here
+    checkout = (SOURCE_ROOT / REFERENCE_BESIDE).resolve()
+    from_source = (SOURCE_ROOT / "pyproject.toml").is_file()  # not an installed package
+    return checkout if from_source and checkout.is_dir() else here
 
 
 def _package_dir(package: str, source_folder: str) -> Path:

@@ -113,14 +113,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
         return _synthetic(args)
     if args.truth is not None:
         raise UsageError("--truth makes a synthetic recording: add --synthetic")
-    from hapc_drake.config.subject import validate_muscle
+    from hapc_drake.config.subject import load_subject, validate_muscle
     from hapc_drake.config.typed_yaml import Checker, ConfigError
     from hapc_drake.identification.fit import fit_problems, fit_recording
     from hapc_drake.identification.model import muscle_from
     from hapc_drake.identification.plots import figure_fit
     from hapc_drake.identification.recording import read_recording
     from hapc_drake.identification.report import describe_recording, table, write_summary
-    from hapc_drake.identification.subject_update import base_entry, update_subject
+    from hapc_drake.identification.subject_update import backup_path, base_entry, update_subject
 
     subject_file = args.subject or args.recording.parent / "subject.yaml"
     if subject_file.suffix not in (".yaml", ".yml"):
@@ -131,6 +131,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     # Every output is checked before the fit, not after it (a read-only or symlinked subject
     # file included: update_subject writes through a link to the file it names).
     outputs = [(subject_file, "--subject"), (figure, "--figure"), (report, "report file")]
+    if subject_file.exists():
+        outputs.append((backup_path(subject_file), "backup of --subject"))
     for path, option in outputs:
         check_out_file(path, option)
     base, source = base_entry(args.muscle, subject_file)  # checks file and channel first
@@ -176,6 +178,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
                       backup=str(update.backup) if update.backup else None)
     where = f" (backup of the old file: {update.backup})" if update.backup else " (new file)"
     print(f"wrote muscles.{args.muscle} into {update.file}{where}")
+    if update.backup is None:
+        others = [m for m in load_subject(update.file).muscles if m != args.muscle]
+        print(f"  its other muscles ({', '.join(others)}) are the bundled pilot's until "
+              "identified: every bundled scenario runs with it")
     print(f"figure: {figure}")
     print(f"report: {report}")
     return 0

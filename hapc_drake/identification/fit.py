@@ -15,9 +15,11 @@
    (the subject file's, or --beta), or to the nearest admissible β if the prior is not.
 4. Uncertainty: covariance σ²(JᵀJ)⁻¹ from a central-difference Jacobian at the optimum
    (β held), σ² = SSR/(n − p) (white noise assumed; correlated noise makes these SEs too
-   small). Parameters with relative SE > RSE_LIMIT are "poorly determined", pairs with
-   |correlation| > CORR_LIMIT are reported; the Jacobian's β column is checked to be a
-   combination of the T_fat, μ_min and T_rec columns (the numerical face of 3.).
+   small). A parameter with relative SE > RSE_LIMIT is flagged: "poorly determined", or
+   "near zero" when its SE is within an absolute resolution (the value is ≈ 0, known to
+   that resolution but not to a relative precision); pairs with |correlation| > CORR_LIMIT
+   are reported; the Jacobian's β column is checked to be a combination of the T_fat, μ_min
+   and T_rec columns (the numerical face of 3.).
 """
 
 from __future__ import annotations
@@ -38,11 +40,16 @@ from hapc_drake.identification.preprocess import (
 )
 from hapc_drake.identification.recording import Recording
 
-RSE_LIMIT = 0.30     # relative standard error above which a parameter is "poorly determined"
+# Relative standard error above which a parameter is flagged (README "How the fit works"):
+# at 30 % the 95 % interval (±1.96 SE) is ±59 % of the value, nearly a factor of two, too wide
+# for a patient's own value; below it the value is more than 3 SE from 0.
+RSE_LIMIT = 0.30
 CORR_LIMIT = 0.95    # |correlation| above which two parameters are reported as trading off
-# Absolute resolution: a standard error below this counts as determined even for a value
-# near 0 (T_e = 0 is the first-order law; μ_min or u_thr may be ~0; the offset is a nuisance).
+# Absolute resolution: a parameter over RSE_LIMIT whose SE is below this is "near zero", not
+# "poorly determined" (T_e = 0 is the first-order law; μ_min or u_thr may be ~0; the offset's
+# resolution is the sensor noise).
 ABS_FLOOR = {"t_e_s": 0.005, "mu_min": 0.02, "u_thr_us": 10.0}
+FLAGGED = ("poorly determined", "near zero")  # the statuses of a relative SE over RSE_LIMIT
 
 
 @dc.dataclass(frozen=True)
@@ -52,7 +59,7 @@ class Estimate:
     name: str
     value: float
     se: float | None
-    status: str        # "ok", "poorly determined", "conditional", "correlated", "held"
+    status: str        # "ok", one of FLAGGED, "conditional", "correlated", "held"
     note: str = ""
 
     @property
@@ -61,6 +68,11 @@ class Estimate:
         if self.se is None or self.value == 0:
             return None
         return self.se / abs(self.value)
+
+    @property
+    def flagged(self) -> bool:
+        """Whether the relative standard error is over RSE_LIMIT (status one of FLAGGED)."""
+        return self.status in FLAGGED
 
 
 @dc.dataclass(frozen=True)
@@ -331,8 +343,9 @@ def _classify(theta: np.ndarray, cov: np.ndarray, corr: np.ndarray, lo: np.ndarr
         se = float(np.sqrt(max(cov[i, i], 0.0)))
         partners = [(NAMES[j], float(corr[i, j])) for j in range(len(NAMES))
                     if j not in (i, _IB) and abs(corr[i, j]) > CORR_LIMIT]
-        poorly = se > RSE_LIMIT * abs(value) and se > floors.get(name, 0.0)
-        notes = []
+        floor = floors.get(name, 0.0)
+        over = se > RSE_LIMIT * abs(value)
+        notes = [_over_limit(value, se, floor)] if over else []
         if name in linked:
             j = linked.index(name)
             series = family.t_fat_s if j == 0 else family.mu_min
@@ -346,10 +359,23 @@ def _classify(theta: np.ndarray, cov: np.ndarray, corr: np.ndarray, lo: np.ndarr
             side = "lower" if value - lo[i] <= hi[i] - value else "upper"
             notes.append(f"at the {side} bound of the search range [{lo[i]:g}, {hi[i]:g}]"
                          + (" (0 = first-order activation)" if name == "t_e_s" else ""))
-        status = ("poorly determined" if poorly else "conditional" if name in linked
+        flag = "near zero" if se <= floor else "poorly determined"
+        status = (flag if over else "conditional" if name in linked
                   else "correlated" if partners else "ok")
         out[name] = Estimate(name, value, se, status, "; ".join(notes))
     return out
+
+
+def _over_limit(value: float, se: float, floor: float) -> str:
+    """Why a parameter is flagged: its relative SE against RSE_LIMIT, and whether its SE is
+    within the absolute resolution `floor` (a value near 0, known to that resolution)."""
+    rse = f"{100 * se / abs(value):.0f} %" if value else "unbounded (the value is 0)"
+    why = f"relative SE {rse} is over the {100 * RSE_LIMIT:.0f} % limit"
+    if se > floor:
+        return why
+    return (f"{why}: the value is within {1 / RSE_LIMIT:.1f} SE of 0, and its SE {se:.3g} is "
+            f"within the absolute resolution {floor:.3g}: known to that resolution, not to a "
+            "relative precision")
 
 
 MIN_R2 = 0.8  # below this the model explains too little of the force to be used

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hapc_drake.identification.fit import ABS_FLOOR, FitResult
+from hapc_drake.identification.fit import RSE_LIMIT, Estimate, FitResult
 from hapc_drake.identification.model import NAMES
 
 UNITS = {"f_max_n": "N", "offset_n": "N", "u_thr_us": "µs", "u_sat_us": "µs", "t_rise_s": "s",
@@ -25,19 +25,37 @@ def describe_recording(result: FitResult) -> str:
             f"{s.fatigue.pulse_width_us:g} µs, recovery test {len(s.probes)} probes")
 
 
+def _rse_cell(e: Estimate) -> str:
+    """The relative SE as the table shows it: '-' when held, '>999%' beyond that."""
+    if e.se is None:
+        return "-"
+    if e.rse is None or e.rse >= 10.0:
+        return ">999%"
+    return f"{100 * e.rse:.1f}%"
+
+
+def flagged_line(result: FitResult) -> str | None:
+    """One line naming the parameters whose relative SE is over RSE_LIMIT (None if none)."""
+    flagged = [e for e in result.estimates.values() if e.flagged]
+    if not flagged:
+        return None
+    return (f"flagged, relative SE over the {100 * RSE_LIMIT:.0f} % limit: "
+            + ", ".join(f"{e.name} {_rse_cell(e)} ({e.status})" for e in flagged))
+
+
 def table(result: FitResult) -> str:
-    """Parameter table with SE, RSE and status, then one note per flagged parameter."""
+    """Parameter table with SE, RSE and status, the flagged parameters, then the notes."""
     rows = [f"{'parameter':<10} {'value':>11} {'SE':>10} {'RSE':>7}  status"]
     notes = []
     for name in NAMES:
         e = result.estimates[name]
         se = "-" if e.se is None else f"{e.se:.3g}"
-        tiny = abs(e.value) < ABS_FLOOR.get(name, 0.0)  # ~0: a relative error means nothing
-        rse = "-" if e.rse is None or tiny else f"{100 * e.rse:.1f}%"
-        rows.append(f"{name:<10} {e.value:>11.5g} {se:>10} {rse:>7}  {e.status}")
+        rows.append(f"{name:<10} {e.value:>11.5g} {se:>10} {_rse_cell(e):>7}  {e.status}")
         if e.note:
             notes.append(f"  {name}: {e.note}")
-    return "\n".join(rows + (["notes:"] + notes if notes else []))
+    flagged = flagged_line(result)
+    lines = rows + ([flagged] if flagged else [])
+    return "\n".join(lines + (["notes:", *notes] if notes else []))
 
 
 def summary(result: FitResult, muscle: str) -> dict:
@@ -48,8 +66,11 @@ def summary(result: FitResult, muscle: str) -> dict:
     return {
         "recording": d.file, "muscle": muscle, "stim_frequency_hz": result.stim_frequency_hz,
         "units": UNITS,
+        "rse_limit": RSE_LIMIT,
         "parameters": {n: {"value": e.value, "se": e.se, "rse": e.rse, "status": e.status,
-                           "note": e.note} for n, e in result.estimates.items()},
+                           "flagged": e.flagged, "note": e.note}
+                       for n, e in result.estimates.items()},
+        "flagged": [n for n, e in result.estimates.items() if e.flagged],
         "beta_family": {"beta_range": list(fam.beta_range),
                         "jacobian_r2": fam.jacobian_r2,
                         "beta": fam.beta[pick].tolist(), "t_fat_s": fam.t_fat_s[pick].tolist(),

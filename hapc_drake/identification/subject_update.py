@@ -1,10 +1,12 @@
-"""Write identified muscle parameters into a subject file: create it if absent, replace only
-the identified fields of one channel, keep every other muscle (and the channel's joint,
-direction, model muscle, recruitment and cap) untouched, back up the old file first, and
-validate before anything is written."""
+"""Write identified muscle parameters into a subject file: create it if absent (from the
+bundled pilot's muscles, so every bundled scenario runs with it), replace only the identified
+fields of one channel, keep every other muscle (and the channel's joint, direction, model
+muscle, recruitment and cap) untouched, back up the old file first (one `<file>.bak`, the
+version before the last write), and validate before anything is written."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses as dc
 import math
 import os
@@ -46,9 +48,14 @@ def channel_problem(channel: str) -> str | None:
     return None
 
 
+def pilot_subject() -> Subject:
+    """The bundled pilot subject (Table I; its hip muscles the mean of Table I)."""
+    return load_subject(models_dir() / "subjects" / "pilot.yaml")
+
+
 def pilot_entry(channel: str) -> MuscleParams | None:
     """The bundled pilot subject's entry for this channel (Table I), if it has one."""
-    return load_subject(models_dir() / "subjects" / "pilot.yaml").muscles.get(channel)
+    return pilot_subject().muscles.get(channel)
 
 
 def base_entry(channel: str, subject_file: Path | None) -> tuple[MuscleParams, str]:
@@ -98,14 +105,36 @@ class Update:
     muscle: MuscleParams    # the entry as written
 
 
-def _backup_name(file: Path) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    candidate = file.with_name(f"{file.name}.bak-{stamp}")
-    n = 1
-    while candidate.exists():
-        candidate = file.with_name(f"{file.name}.bak-{stamp}-{n}")
-        n += 1
-    return candidate
+def backup_path(file: Path) -> Path:
+    """The one backup of a subject file: `<file>.bak`, beside the file a symlink leads to."""
+    real = Path(os.path.realpath(file))
+    return real.with_name(f"{real.name}.bak")
+
+
+def _back_up(real: Path) -> Path:
+    """Copy `real` to its `backup_path`, replacing the previous backup (via a temporary file,
+    so a failed copy leaves the old backup whole)."""
+    backup = backup_path(real)
+    tmp = backup.with_name(f".{backup.name}.tmp-{os.getpid()}")
+    try:
+        shutil.copy2(real, tmp)
+        os.replace(tmp, backup)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+    return backup
+
+
+def new_subject(file: Path) -> tuple[Subject, list[str]]:
+    """What a new subject file starts from, and its header comments: named after the file,
+    placeholder anthropometrics, the bundled pilot's muscles until each is identified."""
+    header = [f"# Subject {file.stem}: created by hapc identify. mass_kg, height_m, sex and "
+              "age_years are placeholders: edit them.",
+              "# The muscles start as the bundled pilot's (Table I; hips the mean of Table I) "
+              "so that every bundled scenario runs;",
+              "# only those a dated line below names were identified.",
+              "# Units: pulse widths µs, times s; mu_min and beta dimensionless."]
+    return Subject(name=file.stem, muscles=dict(pilot_subject().muscles)), header
 
 
 def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
@@ -114,14 +143,15 @@ def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
     everything else stays. A channel already in the file keeps its joint, direction,
     model_muscle, recruitment and pw_cap_us; a new channel gets `muscle` whole.
 
-    An existing file is read and validated first (a broken one is refused, untouched), then
-    copied to `<file>.bak-<date-time>`; the new content is validated, written to a temporary
-    file beside it (with its permissions) and moved into place, then read back. A symlink is
-    written through: the file it points to is updated and backed up beside itself.
+    A new file starts from `new_subject` (the pilot's muscles; `muscle` replaces the
+    channel's whole). An existing file is read and validated first (a broken one is refused,
+    untouched), then copied to `<file>.bak` (replacing the previous backup: one per file); the
+    new content is validated, written to a temporary file beside it (with its permissions)
+    and moved into place, then read back. A symlink is written through: the file it points to
+    is updated and backed up beside itself.
     """
     file = Path(file)
     real = file.resolve() if file.is_symlink() else file  # a link stays, to the updated file
-    header: list[str] = []
     if file.exists():
         subject = load_subject(file)
         header = _leading_comments(file)
@@ -129,10 +159,7 @@ def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
         if existing is not None:
             muscle = dc.replace(existing, **{n: getattr(muscle, n) for n in MUSCLE_FIELDS})
     else:
-        subject = Subject(name=file.stem)
-        header = [f"# Subject {file.stem}: created by hapc identify. mass_kg, height_m, sex and "
-                  "age_years are placeholders: edit them.",
-                  "# Units: pulse widths µs, times s; mu_min and beta dimensionless."]
+        subject, header = new_subject(file)
     muscle = rounded(muscle)
     muscles = dict(subject.muscles)
     muscles[channel] = muscle
@@ -142,10 +169,7 @@ def update_subject(file: Path | str, channel: str, muscle: MuscleParams,
     line = f"# {stamp}: hapc identify wrote muscles.{channel}" + (f" ({note})" if note else "")
     header.append(one_line(line))  # a comment line, whatever the note holds
     text = "\n".join(header) + "\n" + yaml_dump_typed(new)
-    backup = None
-    if real.exists():
-        backup = _backup_name(real)
-        shutil.copy2(real, backup)
+    backup = _back_up(real) if real.exists() else None
     real.parent.mkdir(parents=True, exist_ok=True)
     tmp = real.with_name(f".{real.name}.tmp-{os.getpid()}")
     tmp.write_text(text, encoding="utf-8")

@@ -234,6 +234,32 @@ def report_files() -> tuple[str, ...]:
             "controls.sto", EXTERNAL_LOADS, ANIMATION_FILE)
 
 
+def _stamps(paths: list[Path]) -> dict[Path, int | None]:
+    """Each file's modification time (ns), None when it is absent."""
+    return {p: p.stat().st_mtime_ns if p.exists() else None for p in paths}
+
+
+def report_lines(folder: Path, summary: dict, recorded: bool, written: list[str]) -> list[str]:
+    """What `hapc report` read and wrote, and the session's headline figures, in words."""
+    whole = summary["whole_run"]
+    ticks = f"{whole['duration_s']:g} s of ticks" if whole else "fewer than two ticks"
+    record = "the session's own record in summary.json" if recorded else "no summary.json"
+    cycles = ", ".join(f"{leg} {n}" for leg, n in summary["cycles_completed"].items())
+    lines = [f"hapc report {folder}: read ticks.csv ({ticks}), scenario.yaml (scenario "
+             f"{summary['scenario']}, controller {summary['variant']}) and {record}",
+             f"  session ended: {summary['rig']['ended']}; gait cycles completed: {cycles}"]
+    if whole:
+        o = whole["overall"]
+        lines.append(f"  whole session: RMS tracking error {o['rms_tracking_error_deg']:.2f} "
+                     f"deg, RMS exo torque {o['rms_exo_torque_nm']:.2f} N·m, RMS stimulation "
+                     f"{o['rms_stimulation_us']:.1f} µs, mean fatigue {o['mean_fatigue']:.4f} "
+                     "(controller estimate)")
+    else:
+        lines.append("  no figures: the session has fewer than two ticks")
+    lines.append(f"wrote {len(written)} files into {folder}: {', '.join(written)}")
+    return lines
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     """Remake summary.json and the figures of a session folder from its files; a folder that
     is not a rig session's, a damaged summary.json, or a file to write that is a symbolic link
@@ -260,18 +286,19 @@ def cmd_report(args: argparse.Namespace) -> int:
     outputs = confined_paths(folder, report_files(), "hapc report: writing")
     with while_doing(f"hapc report: reading {folder / 'summary.json'}"):
         rig = previous_rig(outputs[0])
+    recorded = bool(rig)
     rig.setdefault("ended", "unknown (no summary.json: the session did not end cleanly)")
     loaded = load_scenario(str(confined_path(folder, "scenario.yaml", "hapc report: reading")))
+    before = _stamps(outputs)
     try:
         with while_doing(f"hapc report: writing the report into {folder}"):
             summary = write_session_report(folder, loaded, rig, args.animation)
     except ValueError as err:
         named = str(folder) in str(err)
         raise UsageError(str(err) if named else f"hapc report {folder}: {err}") from None
-    whole = summary["whole_run"]
-    ticks = f"{whole['duration_s']} s of ticks" if whole else "fewer than two ticks"
-    print(f"{folder / 'summary.json'}: {ticks}, cycles {summary['cycles_completed']}; figures "
-          "remade")
+    after = _stamps(outputs)
+    written = [p.name for p in outputs if after[p] is not None and after[p] != before[p]]
+    print("\n".join(report_lines(folder, summary, recorded, written)))
     if claim is not None:
         print(f"session interrupted: {folder / INCOMPLETE} is there ({claim}): the session did "
               "not end cleanly, this report covers the ticks it recorded; the marker stays")
