@@ -223,8 +223,11 @@ def check_tables(out: Path, seconds: float = 0.3) -> None:
     i = header.index("r_fesb")
     assert header[i:i + 5] == ["r_fesb", "phase_right", "phase_left", "cycle_right",
                                "cycle_left"]
-    # then the simulated subject's physics: the agents' torques, the ground, the body
-    assert header[i + 5:i + 6] == ["human_torque_right_hip_nm"]
+    # then the simulated subject's physics: the intention, the agents' torques, the ground,
+    # the body
+    assert header[i + 5:i + 10] == [*(f"q_intended_{j}" for j in ("right_hip", "right_knee",
+                                                                    "left_hip", "left_knee")),
+                                    "human_torque_right_hip_nm"]
     assert header[-3:] == ["pelvis_height_m", "ankle_right_deg", "ankle_left_deg"]
     with (out / "ticks.csv").open() as f:
         rows = list(csv.DictReader(f))
@@ -256,23 +259,23 @@ def check_tables(out: Path, seconds: float = 0.3) -> None:
 
 
 def test_fig3_of_a_run_without_a_completed_cycle(short_run, tmp_path):
-    from hapc_drake.results.plots import figure_fig3, run_labels
+    from hapc_drake.results.plots import fig3_figure, run_labels, save
     from hapc_drake.results.tables import align
 
     loaded, log = short_run
-    figure_fig3(align(log, len(loaded.scenario.channels)), run_labels(loaded),
-                tmp_path / "fig3.png")
+    save(fig3_figure(align(log, len(loaded.scenario.channels)), run_labels(loaded)),
+         tmp_path / "fig3.png")
     assert (tmp_path / "fig3.png").read_bytes().startswith(PNG_MAGIC)
 
 
 def test_path_and_joint_figures(short_run, tmp_path):
-    from hapc_drake.results.plots import figure_joints, figure_path, run_labels
+    from hapc_drake.results.plots import joints_figure, path_figure, run_labels, save
     from hapc_drake.results.tables import align
 
     loaded, log = short_run
     ticks = align(log, len(loaded.scenario.channels))
-    figure_path(ticks, run_labels(loaded), tmp_path / "path.png")
-    figure_joints(ticks, run_labels(loaded), tmp_path / "joints.png")
+    save(path_figure(ticks, run_labels(loaded)), tmp_path / "path.png")
+    save(joints_figure(ticks, run_labels(loaded)), tmp_path / "joints.png")
     for name in ("path.png", "joints.png"):
         assert (tmp_path / name).read_bytes().startswith(PNG_MAGIC), name
 

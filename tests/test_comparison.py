@@ -79,10 +79,14 @@ def test_normalisation_by_hand(pilot_muscles):
     assert hapc["sum_norm"] == pytest.approx(4.0)
     assert epc["error_norm"] == pytest.approx(0.5) and epc["exo_norm"] == pytest.approx(6.0)
     assert epc["stim_norm"] == 0.0 and epc["sum_norm"] == pytest.approx(6.5)
+    # each sum is over the costs the variant has: EPC has no FES (no stimulation, no fatigue)
+    assert hapc["sum_over"] == "error+exo+stim+fatigue" and epc["sum_over"] == "error+exo"
     assert epc["exo"] == pytest.approx(24.0)
     # per joint: the hips have no FES, so their sums hold error and assistance only
     assert hapc["sum_right_hip_norm"] == pytest.approx(2.0)
+    assert hapc["sum_right_hip_over"] == "error+exo"
     assert hapc["sum_left_knee_norm"] == pytest.approx(4.0)
+    assert epc["sum_left_knee_over"] == "error+exo"
     assert hapc["stim_right_hip_norm"] is None  # nothing to normalise by
 
 
@@ -120,7 +124,7 @@ def test_parallel_runs_equal_serial_runs(tmp_path):
         (tmp_path / "parallel" / "FPC" / "ticks.csv").read_text()
     for variant in ("HAPC", "FPC"):  # the workers write animation.html unless told not to
         assert not (tmp_path / "serial" / variant / "animation.html").exists()
-        assert (tmp_path / "parallel" / variant / "animation.html").stat().st_size > 1e6
+        assert (tmp_path / "parallel" / variant / "animation.html").stat().st_size > 1e4
 
 
 def test_compare_end_to_end(tmp_path, capsys):

@@ -146,3 +146,14 @@ def test_every_package_folder_is_shipped():
     listed = set(config["tool"]["setuptools"]["packages"])
     folders = {".".join(p.parent.relative_to(ROOT).parts) for p in PACKAGE.rglob("__init__.py")}
     assert folders <= listed, f"not in pyproject.toml packages: {sorted(folders - listed)}"
+
+
+def test_the_python_api_is_the_top_room():
+    """`hapc_drake.api` imports the concerns; none of them imports it back (the package's
+    __init__ only names its entry points, lazily)."""
+    for m, path in _modules().items():
+        if m in ("hapc_drake.api", "hapc_drake"):
+            continue
+        imported = _imports(path, module_level_only=False)
+        assert not any(i == "hapc_drake.api" or i.startswith("hapc_drake.api.")
+                       for i in imported), f"{m} imports the API"

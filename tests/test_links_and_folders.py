@@ -125,7 +125,7 @@ grid:
 def earlier_sweep(run: Path, tmp: Path) -> tuple[Path, Path]:
     """A spec and an earlier run's folder of it, whole (each case's summary is the run's): a
     resume has nothing to run, only the tables and figures to write."""
-    from hapc_drake.sweep.spec import load_sweep, resolved_spec_yaml
+    from hapc_drake.sweeping.spec import load_sweep, resolved_spec_yaml
 
     spec = tmp / "tiny.yaml"
     spec.write_text(SPEC)

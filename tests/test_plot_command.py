@@ -22,7 +22,7 @@ from hapc_drake.results.plots import run_labels
 from hapc_drake.results.tables import align, write_results
 from hapc_drake.results.ticks_csv import read_table, ticks_from_csv
 from hapc_drake.sim.simulate import simulate
-from hapc_drake.sweep.tables import read_cases_csv, write_cases_csv
+from hapc_drake.sweeping.tables import read_cases_csv, write_cases_csv
 
 RUN_FIGURES = ["fig3_adaptation.png", "joints.png", "path.png"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -90,8 +90,8 @@ def test_resume_runs_only_the_missing_cases(swept, tmp_path, capsys):
 
 
 def test_a_failing_case_is_recorded_and_the_others_go_on(tmp_path):
-    from hapc_drake.sweep.runner import connect, run_cases
-    from hapc_drake.sweep.spec import load_sweep
+    from hapc_drake.sweeping.runner import connect, run_cases
+    from hapc_drake.sweeping.spec import load_sweep
 
     (tmp_path / "tiny.yaml").write_text(SPEC)
     cases = load_sweep(str(tmp_path / "tiny.yaml")).cases

@@ -12,7 +12,7 @@ import pytest
 from hapc_drake.config.data_files import resolve_sweep, sweeps_dir
 from hapc_drake.config.scenario import load_scenario
 from hapc_drake.config.typed_yaml import ConfigError, load_typed
-from hapc_drake.sweep.spec import SweepSpec, load_sweep, resolved_spec_yaml, set_path
+from hapc_drake.sweeping.spec import SweepSpec, load_sweep, resolved_spec_yaml, set_path
 
 BASE = "scenario: high_low_error\n"
 

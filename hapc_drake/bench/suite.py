@@ -227,8 +227,8 @@ def case_sweep_throughput(quick: bool) -> dict:
     """Cases per minute of `hapc sweep` on a LocalCluster of 1 and of 2 workers (workers
     warmed up first: they import and load the kernels once), and the per-case overhead
     (build, first tick, summary) beside the simulation itself."""
-    from hapc_drake.sweep.runner import connect, run_cases
-    from hapc_drake.sweep.spec import load_sweep
+    from hapc_drake.sweeping.runner import connect, run_cases
+    from hapc_drake.sweeping.spec import load_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp) / "throughput.yaml"

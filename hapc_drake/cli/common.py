@@ -398,3 +398,24 @@ def results_folder_arguments(parser: argparse.ArgumentParser, default: str) -> N
                         help="if --out exists and is not empty, rename it aside and continue")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     animation_argument(parser)
+
+
+def overrides_argument(parser: argparse.ArgumentParser) -> None:
+    """--set PATH=VALUE (repeatable), shared by the commands that run a scenario."""
+    from hapc_drake.cli.numbers import setting
+
+    parser.add_argument("--set", dest="overrides", action="append", default=[], type=setting,
+                        metavar="PATH=VALUE",
+                        help="set a numeric scenario field by its dotted path, as sweep files "
+                        "do (repeatable), e.g. --set controller.phi_e=0.5 --set "
+                        "human.behaviours[0].cycles=8")
+
+
+def overrides_of(args: argparse.Namespace) -> dict[str, float]:
+    """The --set values by path; a path given twice is refused (UsageError)."""
+    values: dict[str, float] = {}
+    for path, value in args.overrides:
+        if path in values:
+            raise UsageError(f"--set {path}: given twice; set each path once")
+        values[path] = value
+    return values

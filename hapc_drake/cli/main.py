@@ -20,7 +20,7 @@ from hapc_drake.results import command as results_command
 from hapc_drake.rig import command as rig_command
 from hapc_drake.sim import command as sim_command
 from hapc_drake.sim.errors import SimulationDivergedError
-from hapc_drake.sweep import command as sweep_command
+from hapc_drake.sweeping import command as sweep_command
 
 COMMANDS = (sim_command, comparison_command, sweep_command, rig_command, results_command,
             animation_command, bench_command, config_command, identification_command,

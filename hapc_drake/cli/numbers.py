@@ -29,3 +29,19 @@ def number(low: float, high: float, unit: str = "", *, integer: bool = False,
 
     parse.__name__ = "number"  # argparse names the type in some messages
     return parse
+
+
+def setting(text: str) -> tuple[str, float]:
+    """An argparse `type` for --set: `PATH=VALUE` as (dotted path, number); the value's range is
+    the field's, checked with the scenario."""
+    path, equals, value = text.partition("=")
+    try:
+        if not (equals and path.strip()):
+            raise ValueError
+        return path.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be PATH=NUMBER, e.g. controller.phi_e=0.5 "
+                                         f"(got {short(text)})") from None
+
+
+setting.__name__ = "setting"

@@ -14,6 +14,8 @@ from hapc_drake.cli.common import (
     UsageError,
     claim_out,
     mark_complete,
+    overrides_argument,
+    overrides_of,
     results_folder_arguments,
     subject_argument,
 )
@@ -93,10 +95,11 @@ def _interrupted_exit(received: list[int]) -> int:
 
 def _compare(args: argparse.Namespace, received: list[int]) -> int:
     """`cmd_compare` itself; `received`: the stop signals received so far."""
+    from hapc_drake.config.dotted_paths import overridden
     from hapc_drake.config.scenario import load_scenario
 
-    loaded = load_scenario(args.scenario, args.subject)
-    loaded.check_simulated_duration()
+    overrides = overrides_of(args)
+    loaded = overridden(load_scenario(args.scenario, args.subject), overrides)
     s = loaded.scenario
     if not s.variants:
         raise ConfigError(loaded.scenario_file, "variants",
@@ -105,14 +108,8 @@ def _compare(args: argparse.Namespace, received: list[int]) -> int:
         raise UsageError(f"--jobs must be >= 1 (got {args.jobs})")
     out = claim_out(args.out, f"{s.name}-compare", args.force, "hapc compare")
 
+    from hapc_drake.comparison.outcome import comparison_tables, write_comparison_files
     from hapc_drake.comparison.runner import Interrupted, run_variants, usable_cpus, worker_count
-    from hapc_drake.comparison.tables import (
-        hpc_to_hapc_changes,
-        joint_muscles,
-        normalised_table,
-        write_comparison,
-    )
-    from hapc_drake.results.plots import figure_comparison
 
     jobs = worker_count(args.jobs, len(s.variants))
     asked = "one per CPU" if args.jobs is None else f"asked for {args.jobs}"
@@ -124,7 +121,7 @@ def _compare(args: argparse.Namespace, received: list[int]) -> int:
         summaries = run_variants(
             str(loaded.scenario_file), s.variants, out, jobs, progress.show,
             subject=None if args.subject is None else str(loaded.subject_file),
-            animation=args.animation)
+            animation=args.animation, overrides=overrides)
     except Interrupted as stopped:
         progress.end()
         status = f"interrupted by {_signal_name(received)}: {stopped}"
@@ -135,12 +132,7 @@ def _compare(args: argparse.Namespace, received: list[int]) -> int:
         return _interrupted_exit(received)
     progress.end()
     print(f"ran {len(summaries)} variants in {time.perf_counter() - progress.started:.1f} s wall")
-    by_joint = joint_muscles(s.channels, loaded.subject.muscles)
-    table = normalised_table(summaries, by_joint)
-    changes = (hpc_to_hapc_changes(summaries, by_joint, s.reported_changes_percent)
-               if {"HAPC", "HPC"} <= set(s.variants) else None)
-    write_comparison(out, table, changes, s.name)
-    figure_comparison(table, out / "comparison.png", f"{s.name}: variants normalised to HAPC")
+    write_comparison_files(out, loaded, *comparison_tables(loaded, summaries))
     mark_complete(out)  # every variant and comparison file is written: the folder is whole
     print((out / "comparison.md").read_text())
     print(f"results: {out.resolve()}")
@@ -160,6 +152,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     cmp.add_argument("scenario", help="bundled scenario name or path (must list `variants`)")
     results_folder_arguments(cmp, "results/<scenario>-compare-<date-time>")
     subject_argument(cmp)
+    overrides_argument(cmp)
     cmp.add_argument("--jobs", type=int, default=None,
                      help="worker processes (default: one per CPU; at most one per variant "
                      "and one per CPU)")

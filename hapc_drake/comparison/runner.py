@@ -21,6 +21,7 @@ from multiprocessing.process import BaseProcess
 from pathlib import Path
 
 from hapc_drake.cli.common import INCOMPLETE, claim_out, mark_complete
+from hapc_drake.config.dotted_paths import overridden
 from hapc_drake.config.scenario import LoadedScenario, load_scenario
 from hapc_drake.sim.errors import SimulationDivergedError
 
@@ -86,16 +87,17 @@ def variant_scenario(loaded: LoadedScenario, variant: str) -> LoadedScenario:
 
 
 def run_variant(scenario: str, variant: str, out: Path, progress=None,
-                subject: str | None = None, animation: bool = True) -> dict:
+                subject: str | None = None, animation: bool = True,
+                overrides: dict[str, float] | None = None) -> dict:
     """Simulate one variant and write its results folder (with animation.html unless not
     `animation`), marked INCOMPLETE until every file is written; returns its summary.
     `progress`, when given, is a queue receiving (variant, fraction done); `subject` replaces
-    the scenario's."""
-    from hapc_drake.results.plots import write_figures  # deferred: workers import what they use
-    from hapc_drake.results.tables import align, write_results
-    from hapc_drake.sim.simulate import simulate
+    the scenario's; `overrides` set fields by dotted path (checked in the main process)."""
+    from hapc_drake.sim.run_folder import write_run_folder  # deferred: workers import what
+    from hapc_drake.sim.simulate import simulate  # they use
 
-    loaded = variant_scenario(load_scenario(scenario, subject), variant)
+    loaded = variant_scenario(overridden(load_scenario(scenario, subject), overrides or {}),
+                              variant)
 
     def report(fraction: float, _elapsed: float = 0.0) -> None:
         if progress is not None:
@@ -105,13 +107,7 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None,
     if out.exists():
         raise FileExistsError(f"{out}: exists; a variant's folder must be new")
     claim_out(out, variant, False, f"hapc compare (variant {variant})")
-    summary = write_results(out, loaded, log)
-    ticks = align(log, len(loaded.scenario.channels))
-    write_figures(out, ticks, loaded)
-    if animation:
-        from hapc_drake.animation.recording import write_animation
-
-        write_animation(out, ticks, loaded)
+    summary = write_run_folder(out, loaded, log, animation).summary
     mark_complete(out)
     report(1.0)
     return summary
@@ -138,7 +134,7 @@ def _exit_with_parent(parent: int) -> None:
 
 
 def _work(conn: Connection, parent: int, scenario: str, out: Path, subject: str | None,
-          animation: bool) -> None:
+          animation: bool, overrides: dict[str, float]) -> None:
     """A worker process: runs the variants the main process sends until it sends None (or goes
     away), answering each with its summary, or its traceback and then exiting."""
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
@@ -147,7 +143,7 @@ def _work(conn: Connection, parent: int, scenario: str, out: Path, subject: str 
         while (variant := conn.recv()) is not None:
             try:
                 summary = run_variant(scenario, variant, out / variant, progress, subject,
-                                      animation)
+                                      animation, overrides)
             except SimulationDivergedError as err:  # the scenario's fault: said in one line
                 conn.send(("diverged", variant, str(err)))
             except Exception:
@@ -189,11 +185,11 @@ class _Worker:
 
 
 def _start(context: multiprocessing.context.BaseContext, scenario: str, out: Path,
-           subject: str | None, animation: bool) -> _Worker:
+           subject: str | None, animation: bool, overrides: dict[str, float]) -> _Worker:
     """A new worker (daemonic: multiprocessing ends it too if the main process exits)."""
     ours, theirs = context.Pipe()
     process = context.Process(target=_work, args=(theirs, os.getpid(), scenario, out, subject,
-                                                  animation), daemon=True)
+                                                  animation, overrides), daemon=True)
     with _sigint_ignored():
         process.start()
     theirs.close()
@@ -257,9 +253,11 @@ def _mark_stopped(out: Path, variants: list[str], why: str) -> list[str]:
 
 def run_variants(scenario: str, variants: list[str], out: Path, jobs: int | None = None,
                  on_progress: Callable[[dict[str, float]], None] | None = None,
-                 subject: str | None = None, animation: bool = True) -> dict[str, dict]:
+                 subject: str | None = None, animation: bool = True,
+                 overrides: dict[str, float] | None = None) -> dict[str, dict]:
     """Run `variants` of `scenario` in `worker_count(jobs, ...)` worker processes into
-    out/<variant>/ (`subject` replacing the scenario's; animation.html unless not `animation`);
+    out/<variant>/ (`subject` replacing the scenario's, `overrides` set by dotted path;
+    animation.html unless not `animation`);
     returns the summaries by variant (in the order given). On a KeyboardInterrupt the workers
     are stopped and `Interrupted` raised; a failed variant stops the others and raises
     VariantError; either way the folders of the variants cut short keep their INCOMPLETE
@@ -271,7 +269,7 @@ def run_variants(scenario: str, variants: list[str], out: Path, jobs: int | None
     workers: list[_Worker] = []
     try:
         for _ in range(worker_count(jobs, len(variants))):
-            workers.append(_start(context, scenario, out, subject, animation))
+            workers.append(_start(context, scenario, out, subject, animation, overrides or {}))
         for w in workers:
             w.give(todo)
         while len(summaries) < len(variants):

@@ -374,8 +374,15 @@ def load_scenario(name_or_path: str, subject: str | None = None) -> LoadedScenar
     subject_file = (resolve_subject(scenario.subject, relative_to=file) if subject is None
                     else resolve_subject(subject))
     subject = load_subject(subject_file)
-    validate_scenario(scenario, subject, file)
     loaded = LoadedScenario(scenario, subject, file, subject_file)
-    for channel in scenario.true_muscle_overrides:
-        loaded.true_muscle(channel)  # validates the overrides now, not mid-run
+    validate_loaded(loaded)
     return loaded
+
+
+def validate_loaded(loaded: LoadedScenario) -> None:
+    """The checks `load_scenario` makes, on a scenario however it was made (a sweep's case,
+    an override, `dataclasses.replace`): the scenario against its subject, and the true muscles'
+    overrides now rather than mid-run."""
+    validate_scenario(loaded.scenario, loaded.subject, loaded.scenario_file)
+    for channel in loaded.scenario.true_muscle_overrides:
+        loaded.true_muscle(channel)

@@ -3,6 +3,7 @@ fatigue and recovery tests shaded, the pulse widths, the residual, and the model
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -10,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only; no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from hapc_drake.identification.fit import FitResult  # noqa: E402
 
@@ -22,11 +24,13 @@ def _shade(ax, result: FitResult, labels: bool = False) -> None:
                    label=f"{name} test" if labels else None)
 
 
-def figure_fit(result: FitResult, path: Path, title: str = "") -> Path:
-    """Write the PNG; returns its path."""
+def fit_figure(result: FitResult, title: str = "") -> Figure:
+    """The fit over the protocol: force measured and fitted, pulse width with the fitted
+    threshold and saturation, the residual, and the model's fitness and activation; `title`
+    (else the file and the fit's quality) wrapped to the figure's width."""
     d, m = result.data, result.model
     t = d.time_s
-    fig, axes = plt.subplots(4, 1, figsize=(13, 10), sharex=True,
+    fig, axes = plt.subplots(4, 1, figsize=(13, 10), sharex=True, layout="constrained",
                              gridspec_kw={"height_ratios": [3, 1, 1, 1]})
     ax = axes[0]
     _shade(ax, result, labels=True)
@@ -34,16 +38,18 @@ def figure_fit(result: FitResult, path: Path, title: str = "") -> Path:
     ax.plot(t, m.force_n, color="tab:orange", linewidth=1.0, label="fitted model")
     ax.set_ylabel("force (N)")
     ax.legend(loc="upper left", fontsize=8, ncol=5)
-    ax.set_title(title or f"{Path(d.file).name}: RMS residual {result.rms_n:.3g} N "
-                 f"(noise {result.noise_n:.3g} N), R² {result.r2:.4f}", fontsize=10)
+    fig.suptitle("\n".join(textwrap.wrap(
+        title or f"{Path(d.file).name}: RMS residual {result.rms_n:.3g} N (noise "
+        f"{result.noise_n:.3g} N), R² {result.r2:.4f}", 140)), fontsize=11)
     ax = axes[1]
     _shade(ax, result)
-    ax.step(t, d.pulse_width_us, where="post", color="k", linewidth=0.7)
+    ax.step(t, d.pulse_width_us, where="post", color="k", linewidth=0.7,
+            label="pulse width commanded")
     for name, color in (("u_thr_us", "tab:purple"), ("u_sat_us", "tab:brown")):
         ax.axhline(result.value(name), color=color, linestyle="--", linewidth=0.8,
                    label=f"{name[:5]} {result.value(name):.0f} µs")
     ax.set_ylabel("pulse width (µs)")
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8, ncol=3)
     ax = axes[2]
     _shade(ax, result)
     resid = np.where(d.mask, m.force_n - d.force_n, np.nan)
@@ -58,7 +64,12 @@ def figure_fit(result: FitResult, path: Path, title: str = "") -> Path:
     ax.set_ylabel("model state")
     ax.set_xlabel("time (s)")
     ax.legend(loc="lower left", fontsize=8, ncol=2)
-    fig.tight_layout()
+    return fig
+
+
+def figure_fit(result: FitResult, path: Path, title: str = "") -> Path:
+    """Write the fit figure (see `fit_figure`) as a PNG; returns its path."""
+    fig = fit_figure(result, title)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -8,12 +8,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from matplotlib.figure import Figure
+
 from hapc_drake.results.folder_labels import folder_labels, json_text, read_mapping, yaml_text
 from hapc_drake.results.plots import (
     COMPARISON_KEYS,
     RunLabels,
     figure_comparison,
     run_figures,
+    save,
 )
 from hapc_drake.results.session_figure import FIGURE as SESSION_FIGURE
 from hapc_drake.results.session_figure import draw_session_figure
@@ -44,11 +47,10 @@ class FolderFigures:
         return [self, *(f for part in self.parts for f in part.all())]
 
 
-def _run_draw(draw: Callable[[Ticks, RunLabels, Path], None], ticks: Ticks, labels: RunLabels,
+def _run_draw(draw: Callable[[Ticks, RunLabels], Figure], ticks: Ticks, labels: RunLabels,
               name: str) -> Draw:
     def into(out: Path) -> list[Path]:
-        draw(ticks, labels, out / name)
-        return [out / name]
+        return [save(draw(ticks, labels), out / name)]
     return into
 
 
@@ -147,9 +149,9 @@ def comparison_folder(folder: Path, where: Path) -> FolderFigures:
 def sweep_folder(folder: Path, where: Path) -> FolderFigures:
     """The sweep's figures from cases.csv (findings.png for a findings sweep), and each kept
     case's run folder (cases/<case>/results)."""
-    from hapc_drake.sweep.analysis import findings_robustness
-    from hapc_drake.sweep.plots import HEADLINE, figure_findings, write_sweep_figures
-    from hapc_drake.sweep.tables import read_cases_csv
+    from hapc_drake.sweeping.analysis import findings_robustness
+    from hapc_drake.sweeping.plots import HEADLINE, figure_findings, write_sweep_figures
+    from hapc_drake.sweeping.tables import read_cases_csv
 
     spec, _ = read_mapping(folder / "sweep.yaml", yaml_text)
     name = spec.get("name") if isinstance(spec.get("name"), str) else folder.name

@@ -58,6 +58,7 @@ def ticks_from_signals(time: np.ndarray, s: dict[str, np.ndarray], k: int) -> Ti
                    else human[:, HUMAN_STATE.behaviour][:, 0].astype(int)),
         human_torque=s.get("sim.human_torque"), fes_torque=s.get("sim.fes_torque"),
         grf=s.get("sim.ground_reactions"), body=s.get("sim.body_state"),
+        q_intended=s.get("sim.intended_q"),
     )
 
 
@@ -104,6 +105,9 @@ def physics_columns(t: Ticks) -> list[tuple[list[str], np.ndarray, np.ndarray]]:
     column's scale to the file's units) for the agents' torques, the ground reactions and the
     body."""
     out = []
+    if t.q_intended is not None:
+        out.append(([f"q_intended_{j}" for j in JOINT_NAMES], t.q_intended,
+                    np.full(N_JOINTS, np.rad2deg(1.0))))
     for prefix, values in (("human_torque", t.human_torque), ("fes_torque", t.fes_torque)):
         if values is not None:
             out.append(([f"{prefix}_{j}_nm" for j in JOINT_NAMES], values, np.ones(N_JOINTS)))

@@ -37,3 +37,5 @@ class Ticks:
     grf: np.ndarray | None = field(default=None)  # on the feet: vertical r, l; fore-aft r, l
     # (N); the centres of pressure' fore-aft place r, l (m)
     body: np.ndarray | None = field(default=None)  # pelvis height (m), ankles r, l (rad)
+    q_intended: np.ndarray | None = field(default=None)  # rad (ticks × 4): the patient's own
+    # intended trajectory

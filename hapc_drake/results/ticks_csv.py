@@ -248,7 +248,8 @@ def ticks_from_csv(folder: Path, channels: list[str]) -> TicksRead:
 def optional_physics(table: "_Columns", columns: dict[str, list[str]]) -> dict:
     """The simulated subject's physics columns a ticks.csv holds (written by a simulation, in
     SI units), by Ticks field; a group with any column absent stays None (unknown)."""
-    groups = {"human_torque": ([f"human_torque_{j}_nm" for j in JOINT_NAMES], np.ones(4)),
+    groups = {"q_intended": ([f"q_intended_{j}" for j in JOINT_NAMES], np.full(4, RAD)),
+              "human_torque": ([f"human_torque_{j}_nm" for j in JOINT_NAMES], np.ones(4)),
               "fes_torque": ([f"fes_torque_{j}_nm" for j in JOINT_NAMES], np.ones(4)),
               "grf": (GRF_COLUMNS, np.ones(len(GRF_COLUMNS))),
               "body": (BODY_COLUMNS, np.array([1.0, RAD, RAD]))}

@@ -7,6 +7,8 @@ import time
 from hapc_drake.cli.common import (
     claim_out,
     mark_complete,
+    overrides_argument,
+    overrides_of,
     progress_bar,
     release_out,
     results_folder_arguments,
@@ -19,9 +21,11 @@ from hapc_drake.results.opensim_files import EXTERNAL_LOADS
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Load and check the scenario, simulate it, write tables, summary and figures."""
-    from hapc_drake.config.scenario import load_scenario  # deferred: keeps --help fast
+    from hapc_drake.config.dotted_paths import overridden  # deferred: keeps --help fast
+    from hapc_drake.config.scenario import load_scenario
 
-    loaded = load_scenario(args.scenario, args.subject)  # every check, before anything runs
+    # every check, before anything runs
+    loaded = overridden(load_scenario(args.scenario, args.subject), overrides_of(args))
     loaded.check_simulated_duration(args.duration)
     out = claim_out(args.out, loaded.scenario.name, args.force, "hapc simulate")
     s = loaded.scenario
@@ -29,8 +33,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"controller {s.controller.variant}, {loaded.total_cycles} human cycles, "
           f"channels: {', '.join(s.channels) or 'none'}")
 
-    from hapc_drake.results.plots import write_figures
-    from hapc_drake.results.tables import align, write_results
+    from hapc_drake.sim.run_folder import write_run_folder
     from hapc_drake.sim.simulate import simulate
 
     meshcat = None
@@ -52,17 +55,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"simulated {w['simulated']:.1f} s in {w['simulate']:.2f} s wall "
           f"({w['simulated'] / w['simulate']:.0f}x real time; build {w['build']:.2f} s)")
     started = time.perf_counter()
-    summary = write_results(out, loaded, log)
-    ticks = align(log, len(s.channels))
-    written = write_figures(out, ticks, loaded)
-    results_s = time.perf_counter() - started
+    written = write_run_folder(out, loaded, log, args.animation)
+    summary = written.summary
+    results_s = time.perf_counter() - started - written.animation_s
     animation = ""
     if args.animation:
-        from hapc_drake.animation.recording import write_animation
-
-        path, animation_s = write_animation(out, ticks, loaded)
-        written.append(path)
-        animation = f", {path.name} in {animation_s:.1f} s ({path.stat().st_size / 1e6:.1f} MB)"
+        path = written.files[-1]
+        animation = (f", {path.name} in {written.animation_s:.1f} s "
+                     f"({path.stat().st_size / 1e6:.1f} MB)")
     mark_complete(out)  # every file is written: the folder is whole
     print(f"wrote results in {results_s:.1f} s{animation}")
     for name, m in [("whole run", summary["whole_run"]), *summary["behaviours"].items()]:
@@ -77,7 +77,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     opensim = ["motion.mot", "controls.sto"] + (
         [EXTERNAL_LOADS] if (out / EXTERNAL_LOADS).exists() else [])
     for f in ["ticks.csv", "cycles.csv", "summary.json", "scenario.yaml", "subject.yaml",
-              *opensim, *[p.name for p in written]]:
+              *opensim, *[p.name for p in written.files]]:
         print(f"  {f}")
     return 0
 
@@ -92,6 +92,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("scenario", help="bundled scenario name or path to a scenario YAML file")
     results_folder_arguments(sim, "results/<scenario>-<date-time>")
     subject_argument(sim)
+    overrides_argument(sim)
     sim.add_argument("--duration", type=number(0.1, MAX_SIMULATED_S, "s"), default=None,
                      help="simulate only this many seconds, at most "
                      f"{MAX_SIMULATED_S:g} (default: all the human's cycles)")

@@ -18,6 +18,7 @@ from hapc_drake.controller import connect_station, make_controller
 from hapc_drake.ports import JOINT_NAMES
 from hapc_drake.results.run_log import RunLog
 from hapc_drake.sim.errors import SimulationDivergedError
+from hapc_drake.sim.human import CYCLE, PHASE
 from hapc_drake.sim.station import make_sim_station, start_on_intention
 
 LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
@@ -36,6 +37,14 @@ def check_joints(q: np.ndarray, t: float, scenario_file: object) -> None:
         f"{scenario_file}: the simulation diverged at t = {t:.2f} s ({JOINT_NAMES[worst]} at "
         f"{np.rad2deg(q[worst]):.0f}°); nothing was written. Check the human's gains and "
         "period and the plant's time step")
+
+
+def intended_angles(human, states: np.ndarray) -> np.ndarray:
+    """The joint angles (rad) the simulated patient intended on each logged tick: their own
+    trajectory at the phase and cycle of the state before the tick (a logged row is the state
+    after it)."""
+    before = np.vstack([states[:1], states[:-1]])
+    return np.array([human.intention(row[PHASE], int(row[CYCLE]))[0] for row in before])
 
 
 @dataclass
@@ -128,5 +137,6 @@ def simulate(loaded: LoadedScenario, duration_s: float | None = None,
     log = parts.logger.FindLog(context)
     data = log.data()
     signals = {name: data[rows].T.copy() for name, rows in parts.layout.items()}
+    signals["sim.intended_q"] = intended_angles(human, signals["sim.human_state"])
     return RunLog(time=log.sample_times().copy(), signals=signals,
                   wall_s={"build": t1 - t0, "simulate": t2 - t1, "simulated": end})

@@ -37,23 +37,17 @@ def run_case(case: str, loaded: LoadedScenario, keep: str | None = None,
     a failure is returned, not raised, so the other cases go on."""
     started = time.perf_counter()
     try:
-        from hapc_drake.results.tables import align, summary, write_results
+        from hapc_drake.results.tables import align, summary
         from hapc_drake.sim.simulate import simulate
 
         log = simulate(loaded)
         done = time.perf_counter()
         if keep is not None:
-            from hapc_drake.results.plots import write_figures
+            from hapc_drake.sim.run_folder import write_run_folder
 
             out = Path(keep)
             out.mkdir(parents=True, exist_ok=False)
-            result = write_results(out, loaded, log)
-            ticks = align(log, len(loaded.scenario.channels))
-            write_figures(out, ticks, loaded)
-            if animation:
-                from hapc_drake.animation.recording import write_animation
-
-                write_animation(out, ticks, loaded)
+            result = write_run_folder(out, loaded, log, animation).summary
         else:
             result = summary(align(log, len(loaded.scenario.channels)), loaded, log.wall_s)
         wall = dict(log.wall_s, summarise=time.perf_counter() - done,

@@ -39,25 +39,34 @@ def metric_values(summary: dict) -> dict[str, float]:
     return values
 
 
-def write_cases_csv(path: Path, paths: list[str], rows: list[dict]) -> None:
-    """cases.csv from rows holding `case`, each swept path, `seed`, `variant`, the metrics (for
-    the cases that ran), `status` and `error`; written whole to a temporary file, then moved."""
+def cases_table(paths: list[str], rows: list[dict]) -> tuple[list[str], list[list]]:
+    """The header and lines of cases.csv from rows holding `case`, each swept path, `seed`,
+    `variant`, the metrics (for the cases that ran), `status` and `error`; a metric a case
+    lacks, a seed or variant not swept are None."""
     metrics: list[str] = []
     for row in rows:
         for name in row.get("metrics", {}):
             if name not in metrics:
                 metrics.append(name)
     header = ["case", *paths, "seed", "variant", *metrics, "status", "error"]
+    lines = [[row["case"], *(row["values"][p] for p in paths), row["seed"], row["variant"],
+              *(row.get("metrics", {}).get(m) for m in metrics), row["status"],
+              row.get("error", "")] for row in rows]
+    return header, lines
+
+
+def write_cases_csv(path: Path, paths: list[str], rows: list[dict]) -> None:
+    """cases.csv (see `cases_table`; the swept values and seeds as they are, the metrics to 6
+    significant digits, None empty); written whole to a temporary file, then moved."""
+    header, lines = cases_table(paths, rows)
+    metrics = slice(len(paths) + 3, len(header) - 2)
     partial = path.with_name(path.name + ".partial")
     with partial.open("w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
         writer.writerow(header)
-        for row in rows:
-            values = row.get("metrics", {})
-            writer.writerow([row["case"], *(row["values"][p] for p in paths),
-                             "" if row["seed"] is None else row["seed"],
-                             row["variant"] or "", *(_cell(values.get(m)) for m in metrics),
-                             row["status"], row.get("error", "")])
+        for line in lines:
+            line[metrics] = [_cell(v) for v in line[metrics]]
+            writer.writerow(["" if v is None else v for v in line])
     partial.replace(path)
 
 

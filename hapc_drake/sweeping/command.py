@@ -39,10 +39,11 @@ class SweepProgress:
                        f"{self.failed} failed, {elapsed:5.0f} s, ETA {eta:4.0f} s")
 
 
-def report_analysis(out: Path, sweep, rows: list[dict]) -> list[Path]:
-    """The spec's `analysis` (findings, personalise), written to JSON and said; its figures."""
-    from hapc_drake.sweep import analysis
-    from hapc_drake.sweep.plots import figure_findings
+def report_analysis(out: Path, sweep, rows: list[dict], say=print) -> list[Path]:
+    """The spec's `analysis` (findings, personalise), written to JSON and said (`say`: a line
+    at a time); its figures."""
+    from hapc_drake.sweeping import analysis
+    from hapc_drake.sweeping.plots import figure_findings
 
     kind = sweep.spec.analysis
     if kind == "findings":
@@ -50,9 +51,9 @@ def report_analysis(out: Path, sweep, rows: list[dict]) -> list[Path]:
         (out / "findings.json").write_text(json.dumps(
             {"patients": result.patients, "share": result.share,
              "findings": analysis.FINDINGS}, indent=2) + "\n")
-        print(f"the paper's findings over {result.patients} patients (grid × seeds):")
+        say(f"the paper's findings over {result.patients} patients (grid × seeds):")
         for key, text in analysis.FINDINGS.items():
-            print(f"  {100 * result.share[key]:5.1f} %  {text}")
+            say(f"  {100 * result.share[key]:5.1f} %  {text}")
         figure = out / "findings.png"
         figure_findings(figure, sweep.paths, result)
         return [figure] if figure.is_file() else []
@@ -60,20 +61,20 @@ def report_analysis(out: Path, sweep, rows: list[dict]) -> list[Path]:
         default = {p: sweep.base_value(p) for p in sweep.paths}
         chosen = analysis.personalise(rows, sweep.paths, default)
         if chosen is None:
-            print("personalise: the default setting is not among the cases; nothing to compare")
+            say("personalise: the default setting is not among the cases; nothing to compare")
             return []
         (out / "personalised.json").write_text(json.dumps(
             {"choice": chosen.choice, "default": chosen.default, "cost_sum": chosen.cost,
              "chosen_metrics": chosen.chosen_metrics, "default_metrics": chosen.default_metrics,
              "candidates": chosen.candidates}, indent=2) + "\n")
         d, c = chosen.default_metrics, chosen.chosen_metrics
-        print(f"lowest normalised cost sum {chosen.cost:.3f} (default 4) among "
+        say(f"lowest normalised cost sum {chosen.cost:.3f} (default 4) among "
               f"{chosen.candidates} settings with a tracking error ≤ the default's "
               f"{d[analysis.COSTS[0]]:.3f}°:")
         for m in analysis.COSTS:
-            print(f"  {m}: {c[m]:.4g} (default {d[m]:.4g}, {100 * (c[m] / d[m] - 1):+.1f} %)"
+            say(f"  {m}: {c[m]:.4g} (default {d[m]:.4g}, {100 * (c[m] / d[m] - 1):+.1f} %)"
                   if d[m] else f"  {m}: {c[m]:.4g} (default 0)")
-        print("paste into the scenario:\n" + analysis.scenario_snippet(chosen.choice))
+        say("paste into the scenario:\n" + analysis.scenario_snippet(chosen.choice))
     return []
 
 
@@ -81,7 +82,7 @@ def case_metrics(file: Path) -> dict[str, float]:
     """A finished case's metrics from its summary.json; a damaged one is refused in one line
     naming it (UsageError), with how to run the case again."""
     from hapc_drake.config.typed_yaml import short
-    from hapc_drake.sweep.tables import metric_values
+    from hapc_drake.sweeping.tables import metric_values
 
     again = "delete it to run the case again with --resume"
     try:
@@ -124,7 +125,7 @@ def resumable(out: Path | None, resolved: str, sweep) -> Path:
     sweep.yaml (the manifest) there and the same spec, every finished case's summary.json
     readable, and no file or folder the sweep writes a symbolic link out of it (refused, in one
     line naming the file: UsageError)."""
-    from hapc_drake.sweep.plots import HEADLINE
+    from hapc_drake.sweeping.plots import HEADLINE
 
     if out is None:
         raise UsageError("--resume needs --out DIR of an earlier run of this sweep (with its "
@@ -159,9 +160,42 @@ def resumable(out: Path | None, resolved: str, sweep) -> Path:
     return out
 
 
+def record_case(folder: Path, result) -> None:
+    """A finished case's summary.json, or its error.txt (the error, then the traceback)."""
+    if result.summary is not None:
+        (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+        (folder / "error.txt").unlink(missing_ok=True)
+    else:
+        (folder / "error.txt").write_text(f"{result.error}\n\n"
+                                          f"{result.wall_s.get('traceback', '')}")
+
+
+def case_row(case, metrics: dict[str, float] | None = None, error: str = "") -> dict:
+    """A case's row of cases.csv: its values, seed and variant, then its metrics (ok) or the
+    first line of its error (failed)."""
+    row = {"case": case.id, "values": case.values, "seed": case.seed, "variant": case.variant}
+    if metrics is not None:
+        row.update(status="ok", metrics=metrics)
+    else:
+        row.update(status="failed", error=error.split("\n", 1)[0])
+    return row
+
+
+def write_sweep_tables(out: Path, sweep, rows: list[dict], say=print) -> list[Path]:
+    """cases.csv, the figures of each metric against each swept path, and the analysis; the
+    figures written."""
+    from hapc_drake.sweeping.plots import write_sweep_figures
+    from hapc_drake.sweeping.tables import write_cases_csv
+
+    with while_doing(f"hapc sweep: writing the tables and figures into {out}"):
+        write_cases_csv(out / "cases.csv", sweep.paths, rows)
+        figures = write_sweep_figures(out, sweep.spec.name, sweep.paths, rows)
+        return figures + report_analysis(out, sweep, rows, say)
+
+
 def _scheduler(text: str) -> str:
     """argparse's type for --scheduler (the check without importing the runner's Dask)."""
-    from hapc_drake.sweep.runner import scheduler_address
+    from hapc_drake.sweeping.runner import scheduler_address
 
     try:
         return scheduler_address(text)
@@ -172,10 +206,8 @@ def _scheduler(text: str) -> str:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Check the whole sweep, run the cases still to run, write the tables and figures."""
     from hapc_drake.results.tables import write_inputs
-    from hapc_drake.sweep.plots import write_sweep_figures
-    from hapc_drake.sweep.runner import connect, run_cases
-    from hapc_drake.sweep.spec import load_sweep, resolved_spec_yaml
-    from hapc_drake.sweep.tables import write_cases_csv
+    from hapc_drake.sweeping.runner import connect, run_cases
+    from hapc_drake.sweeping.spec import load_sweep, resolved_spec_yaml
 
     sweep = load_sweep(args.spec)  # every case resolved and validated before anything runs
     resolved = resolved_spec_yaml(sweep)
@@ -213,14 +245,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         overhead = []
 
         def record(result) -> None:
-            folder = cases_dir / result.case
+            record_case(cases_dir / result.case, result)
             if result.summary is not None:
-                (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
-                (folder / "error.txt").unlink(missing_ok=True)
                 overhead.append(result.wall_s["case"] - result.wall_s["simulate"])
-            else:
-                (folder / "error.txt").write_text(f"{result.error}\n\n"
-                                                  f"{result.wall_s.get('traceback', '')}")
             progress.update(result.summary is not None)
 
         try:
@@ -243,17 +270,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     rows = []
     for case in sweep.cases:
         folder = cases_dir / case.id
-        row = {"case": case.id, "values": case.values, "seed": case.seed,
-               "variant": case.variant}
         if (folder / "summary.json").is_file():
-            row.update(status="ok", metrics=case_metrics(folder / "summary.json"))
+            rows.append(case_row(case, case_metrics(folder / "summary.json")))
         else:
-            row.update(status="failed", error=case_error(folder))
-        rows.append(row)
-    with while_doing(f"hapc sweep: writing the tables and figures into {out}"):
-        write_cases_csv(out / "cases.csv", sweep.paths, rows)
-        figures = write_sweep_figures(out, name, sweep.paths, rows)
-        figures += report_analysis(out, sweep, rows)
+            rows.append(case_row(case, error=case_error(folder)))
+    figures = write_sweep_tables(out, sweep, rows)
     mark_complete(out)
     failed = [r["case"] for r in rows if r["status"] != "ok"]
     print(f"wrote {out / 'cases.csv'} ({len(rows)} cases, {len(failed)} failed) and "

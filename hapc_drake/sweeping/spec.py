@@ -3,46 +3,36 @@ scenario paths, seeds and variants; expanded into cases, each resolved and valid
 scenario before anything is submitted, with errors that name the sweep file and the field."""
 
 import dataclasses as dc
-import functools
 import itertools
 import math
-import numbers
-import re
-import types
-import typing
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
 from hapc_drake.config.data_files import resolve_sweep
+from hapc_drake.config.dotted_paths import OVERRIDES, as_number, inspect_path, set_path
 from hapc_drake.config.limits import MAX_SIMULATED_S
 from hapc_drake.config.scenario import (
     VARIANTS,
     LoadedScenario,
     Scenario,
     load_scenario,
-    validate_scenario,
+    validate_loaded,
 )
-from hapc_drake.config.subject import MuscleParams
 from hapc_drake.config.typed_yaml import (
     Checker,
     ConfigError,
     check_ranges,
     load_typed,
     ranged,
-    short,
 )
 
 MAX_CASES = 5000  # one sweep's cases are all resolved (and held) before any is submitted
 SEED_MAX = 2**31 - 1
 ANALYSES = ("findings", "personalise")  # what `hapc sweep` reports beyond the tables
-OVERRIDES = "true_muscle_overrides"
 # Scenario fields the sweep sets itself when given: a path may not set them a second way.
 SET_BY_SPEC = {"seed": "seeds", "duration_s": "duration_s"}
-_SEGMENT = re.compile(r"([A-Za-z_]\w*)((?:\[(?:0|[1-9]\d*)\])*)")
 
 
 @dc.dataclass
@@ -95,145 +85,11 @@ class LoadedSweep:
     def base_value(self, path: str) -> float | None:
         """The base scenario's value at `path` (an override absent from it: the subject's
         muscle parameter), to find the default setting among the cases."""
-        current = _inspect(self.base.scenario, path)[1]
+        current = inspect_path(self.base.scenario, path)[1]
         if current is None and path.startswith(f"{OVERRIDES}."):
             channel, param = path.split(".")[1:]
             return getattr(self.base.true_muscle(channel), param)
         return current
-
-
-Leaf = Callable[[type, Any, str], Any]  # (int or float, the current value, its path) -> new
-
-
-def set_path(scenario: Scenario, path: str, value: float) -> Scenario:
-    """A copy of `scenario` with the numeric field at the dotted `path` (attributes, [index]es,
-    true_muscle_overrides.<channel>.<param>) set to `value`; ValueError says what is there."""
-    return _edit(scenario, path, lambda kind, _, where: _number(kind, value, where))
-
-
-def _inspect(scenario: Scenario, path: str) -> tuple[type, Any]:
-    """The kind (int or float) and current value of the numeric field at `path`."""
-    found: list[tuple[type, Any]] = []
-
-    def keep(kind: type, current: Any, _: str) -> Any:
-        found.append((kind, current))
-        return current
-
-    _edit(scenario, path, keep)
-    return found[0]
-
-
-def _edit(scenario: Scenario, path: str, leaf: Leaf) -> Scenario:
-    """The scenario rebuilt along `path` (nothing else copied, nothing mutated)."""
-    steps = _steps(path)
-    if steps[0] == OVERRIDES:
-        return _edit_override(scenario, steps, path, leaf)
-    return _at(scenario, Scenario, steps, "", leaf)
-
-
-def _steps(path: str) -> list[str | int]:
-    """`human.behaviours[0].cycles` -> ['human', 'behaviours', 0, 'cycles']."""
-    steps: list[str | int] = []
-    for segment in path.split("."):
-        match = _SEGMENT.fullmatch(segment)
-        if match is None:
-            raise ValueError(f"{path}: not a dotted path of field names and [index]es, e.g. "
-                             "controller.phi_e or human.behaviours[0].stiffness_scale")
-        steps.append(match[1])
-        steps += [int(i) for i in re.findall(r"\d+", match[2])]
-    return steps
-
-
-def _at(node: Any, hint: Any, steps: list[str | int], where: str, leaf: Leaf) -> Any:
-    """A copy of `node` (of type `hint`) with its numeric part at `steps` replaced by `leaf`."""
-    if not steps:
-        kind = _numeric(hint)
-        if kind is None:
-            raise ValueError(f"{where}: {_what(node, where)}, not a number; only int or float "
-                             "fields may be swept")
-        return leaf(kind, node, where)
-    step, rest = steps[0], steps[1:]
-    if isinstance(node, list) and isinstance(step, int):
-        if step >= len(node):
-            raise ValueError(f"{where}[{step}]: index out of range (the scenario has "
-                             f"{len(node)} {_noun(where)})")
-        items = list(node)
-        items[step] = _at(node[step], typing.get_args(hint)[0], rest, f"{where}[{step}]", leaf)
-        return items
-    if dc.is_dataclass(node) and isinstance(step, str):
-        here = f"{where}.{step}" if where else step
-        hints = _hints(type(node))
-        if step not in hints:
-            raise ValueError(f"{here}: unknown; fields here: {', '.join(hints)}")
-        return dc.replace(node, **{step: _at(getattr(node, step), hints[step], rest, here, leaf)})
-    shown = f"[{step}]" if isinstance(step, int) else f".{step}"
-    raise ValueError(f"{where}: {_what(node, where)}, so it has no {shown}")
-
-
-def _edit_override(scenario: Scenario, steps: list[str | int], path: str,
-                   leaf: Leaf) -> Scenario:
-    """true_muscle_overrides.<channel>.<param>: the entry is created if the scenario has none."""
-    params = [name for name, hint in _hints(MuscleParams).items() if hint is float]
-    if len(steps) != 3 or not all(isinstance(s, str) for s in steps):
-        raise ValueError(f"{path}: an override is swept as {OVERRIDES}.<channel>.<param>")
-    channel, param = steps[1], steps[2]
-    if channel not in scenario.channels:
-        raise ValueError(f"{OVERRIDES}.{channel}: not a channel of the scenario; its channels: "
-                         f"{', '.join(scenario.channels)}")
-    if param not in params:
-        raise ValueError(f"{path}: unknown; a muscle's numeric parameters: {', '.join(params)}")
-    overrides = {c: dict(p) for c, p in scenario.true_muscle_overrides.items()}
-    entry = overrides.setdefault(channel, {})
-    entry[param] = leaf(float, entry.get(param), path)
-    return dc.replace(scenario, true_muscle_overrides=overrides)
-
-
-@functools.cache
-def _hints(cls: type) -> dict[str, Any]:
-    """The field types of a dataclass (cached: every case walks the same classes)."""
-    return typing.get_type_hints(cls)
-
-
-def _numeric(hint: Any) -> type | None:
-    """int or float for a field typed `int`, `float` or `float | None`; else None."""
-    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
-    args = [a for a in typing.get_args(hint) if a is not type(None)] if union else [hint]
-    return args[0] if len(args) == 1 and args[0] in (int, float) else None
-
-
-def _noun(where: str) -> str:
-    """The last field name of a path: what a list holds, for a message."""
-    return where.rsplit(".", 1)[-1]
-
-
-def _what(node: Any, where: str) -> str:
-    """What is at a path, for a message."""
-    if dc.is_dataclass(node):
-        return f"a section ({type(node).__name__}: {', '.join(_hints(type(node)))})"
-    if isinstance(node, list):
-        last = f" to [{len(node) - 1}]" if len(node) > 1 else ""
-        index = f" (index it: {where}[0]{last})" if node else ""
-        return f"a list of {len(node)} {_noun(where)}{index}"
-    if isinstance(node, dict):
-        return f"a mapping (only {OVERRIDES}.<channel>.<param> is swept by key)"
-    if isinstance(node, str):
-        return f"a string ({short(node)})"
-    if isinstance(node, bool):
-        return f"true/false ({node})"
-    if node is None:
-        return "unset (None)"
-    return f"a number ({node})"
-
-
-def _number(kind: type, value: Any, where: str) -> float:
-    """`value` as the field's kind: finite, and whole for an int field."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{where}: must be a finite number (got {short(value)})")
-    if kind is int:
-        if not float(value).is_integer():
-            raise ValueError(f"{where}: a whole-number field (got {short(value)})")
-        return int(value)
-    return float(value)
 
 
 def load_sweep(name_or_path: str) -> LoadedSweep:
@@ -306,7 +162,7 @@ def _load_base(spec: SweepSpec, file: Path) -> LoadedScenario:
 def _check_path(spec: SweepSpec, base: Scenario, path: str, field: str, file: Path) -> type:
     """The kind (int or float) of the swept field at `path`, which the spec sets no other way."""
     try:
-        kind = _inspect(base, path)[0]
+        kind = inspect_path(base, path)[0]
     except ValueError as err:
         raise ConfigError(file, field, str(err)) from err
     given = SET_BY_SPEC.get(path)
@@ -325,7 +181,7 @@ def _grid_values(spec: SweepSpec, base: Scenario, path: str, file: Path) -> list
     converted = []
     for i, value in enumerate(values):
         try:
-            converted.append(_number(kind, value, path))
+            converted.append(as_number(kind, value, path))
         except ValueError as err:
             raise ConfigError(file, f"{field}[{i}]", str(err)) from err
     _no_repeats(Checker(file), field, converted)
@@ -406,9 +262,7 @@ def _validate_case(case: Case, file: Path, origins: dict[str, str]) -> None:
     the sweep field that set the failing scenario field (else the case's first)."""
     loaded = case.loaded
     try:
-        validate_scenario(loaded.scenario, loaded.subject, loaded.scenario_file)
-        for channel in loaded.scenario.true_muscle_overrides:
-            loaded.true_muscle(channel)
+        validate_loaded(loaded)
         loaded.check_simulated_duration()
     except ConfigError as err:
         field = origins.get(err.field, next(iter(origins.values()), "scenario"))
