@@ -4,6 +4,7 @@ README's Python example runs as written."""
 
 import dataclasses as dc
 import json
+import os
 import re
 import subprocess
 import sys
@@ -23,8 +24,12 @@ WALL_KEYS = ("wall_time_s",)  # a run's speed: not a result
 
 
 def _hapc(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """`hapc ARGS` in `cwd`, from the package this test imports (the checkout's, also where
+    an installed copy sits beside it), so both sides name the same files."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)}
     return subprocess.run([*HAPC, *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=600)
+                          timeout=600, env=env)
 
 
 def _without_wall(summary: dict) -> dict:
