@@ -23,7 +23,7 @@ from hapc_drake.config.scenario import (
 )
 from hapc_drake.config.subject import load_subject
 from hapc_drake.config.typed_yaml import ConfigError, short
-from hapc_drake.results.run_log import RunLog
+from hapc_drake.sim.run_log import RunLog
 
 ScenarioLike = str | os.PathLike | LoadedScenario
 Overrides = Mapping[str, float] | None
@@ -125,7 +125,7 @@ class Run:
         """Write the folder `hapc simulate` writes (new or empty; `force` moves a full one
         aside); returns it."""
         from hapc_drake.cli.common import mark_complete
-        from hapc_drake.sim.run_folder import write_run_folder
+        from hapc_drake.run_folder import write_run_folder
 
         out = _claim(folder, force, "hapc_drake.run(...).write")
         write_run_folder(out, self.loaded, self.log, animation)
@@ -187,7 +187,7 @@ class Comparison:
     def figure(self):
         """comparison.png as a matplotlib Figure."""
         from hapc_drake.comparison.outcome import comparison_title
-        from hapc_drake.results.plots import comparison_figure
+        from hapc_drake.comparison.plots import comparison_figure
 
         return comparison_figure(self._tables[0], comparison_title(self.loaded))
 
@@ -197,7 +197,7 @@ class Comparison:
         returns it."""
         from hapc_drake.cli.common import claim_out, mark_complete
         from hapc_drake.comparison.outcome import write_comparison_files
-        from hapc_drake.sim.run_folder import write_run_folder
+        from hapc_drake.run_folder import write_run_folder
 
         out = _claim(folder, force, "hapc_drake.compare(...).write")
         for variant, r in self.runs.items():

@@ -111,6 +111,76 @@ def test_dependencies_point_one_way(concern):
                 assert top in ALLOWED[concern], f"{m} imports {imported}"
 
 
+# The rooms, lowest first: a module may import its own room and the rooms on the levels below
+# its own, never one on its level or above (so rooms on one level do not know each other). A
+# room is a concern (the package's folder: hapc_drake.sim, ...) or a top-level module
+# (hapc_drake.ports, ...), with three rules:
+# - `cli helpers` (cli.common, cli.numbers: the errors, output folders and number arguments every
+#   concern reports through) sit just above config, however low the concern using them;
+# - `edge` is the command line: cli (main, __main__) and every concern's command.py, which turn
+#   arguments into calls of whatever rooms they need (hapc simulate draws its live view with
+#   animation, hapc plot's folder kinds come from comparison and sweeping) — nothing below them
+#   imports one;
+# - run_folder (a run's results folder: results' tables and figures, animation's page) and
+#   station (sim's or rig's station) are façades over the rooms below them.
+# The package's own __init__ only names its entry points (lazily) and is in no room.
+LEVELS = (
+    ("ports", "packed", "ceilings", "laws"),
+    ("config",),
+    ("agents", "body", "cli helpers"),
+    ("controller", "identification", "model_import"),
+    ("sim",),
+    ("results",),
+    ("animation",),
+    ("run_folder", "rig"),
+    ("comparison", "station"),
+    ("sweeping",),
+    ("bench",),
+    ("edge",),
+    ("api",),
+)
+LEVEL = {room: i for i, rooms in enumerate(LEVELS) for room in rooms}
+
+
+def _room(module: str) -> str | None:
+    """The room of a hapc_drake module (None: the package itself)."""
+    parts = module.split(".")
+    if len(parts) == 1:
+        return None
+    if parts[1] == "cli":
+        return "cli helpers" if parts[2:3] in (["common"], ["numbers"]) else "edge"
+    return "edge" if parts[-1] == "command" else parts[1]
+
+
+def _imported_module(name: str, modules: dict[str, Path]) -> str:
+    """The module an imported name is (or is in): `hapc_drake.cli.common.CommandError` is in
+    hapc_drake.cli.common; `hapc_drake.__version__` in the package itself."""
+    while name not in modules:
+        name = name.rsplit(".", 1)[0]
+    return name
+
+
+def test_every_room_has_its_place():
+    rooms = {_room(m) for m in _modules()} - {None}
+    assert rooms <= set(LEVEL), f"rooms not in LEVELS: {sorted(rooms - set(LEVEL))}"
+
+
+def test_no_room_imports_its_level_or_above():
+    """Module-level and deferred imports alike."""
+    modules = _modules()
+    wrong = []
+    for m, path in sorted(modules.items()):
+        room = _room(m)
+        if room is None:
+            continue
+        for imported in sorted({_imported_module(i, modules)
+                                for i in _imports(path, module_level_only=False)}):
+            other = _room(imported)
+            if other not in (None, room) and LEVEL[other] >= LEVEL[room]:
+                wrong.append(f"{m} ({room}) imports {imported} ({other})")
+    assert not wrong, "imports of a room on the same level or above:\n" + "\n".join(wrong)
+
+
 def test_laws_and_rig_codecs_do_not_import_drake():
     for folder in (PACKAGE / "laws", PACKAGE / "rig" / "codecs"):
         for path in folder.rglob("*.py"):

@@ -25,6 +25,9 @@ from hapc_drake.sweeping import command as sweep_command
 COMMANDS = (sim_command, comparison_command, sweep_command, rig_command, results_command,
             animation_command, bench_command, config_command, identification_command,
             model_import_command)
+# The results folders `hapc plot` redraws besides a run's and a rig session's, each declared by
+# the concern that writes it (results does not import the concerns above it).
+PLOTTED_FOLDERS = (comparison_command.COMPARISON_FOLDER, sweep_command.SWEEP_FOLDER)
 
 
 class HapcParser(argparse.ArgumentParser):
@@ -45,7 +48,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"hapc-drake {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
-        command.add_command(sub)
+        if command is results_command:
+            command.add_command(sub, PLOTTED_FOLDERS)
+        else:
+            command.add_command(sub)
     return parser
 
 

@@ -6,6 +6,7 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import TextIO
 
 from hapc_drake.cli.common import (
@@ -20,6 +21,7 @@ from hapc_drake.cli.common import (
     subject_argument,
 )
 from hapc_drake.config.typed_yaml import ConfigError
+from hapc_drake.results.folder_kinds import FolderFigures, FolderKind
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # what stops `hapc compare` (and its workers)
 
@@ -140,6 +142,18 @@ def _compare(args: argparse.Namespace, received: list[int]) -> int:
               *[f"{v}/" for v in s.variants]]:
         print(f"  {f}")
     return 0
+
+
+def _comparison_figures(folder: Path, where: Path) -> FolderFigures:
+    """A comparison folder's figures (comparison.replot; deferred: matplotlib only to draw)."""
+    from hapc_drake.comparison.replot import comparison_folder
+
+    return comparison_folder(folder, where)
+
+
+# What `hapc plot` redraws of this command's folder (the command line hands it to hapc plot).
+COMPARISON_FOLDER = FolderKind(("comparison.json", "comparison.csv"), "hapc compare",
+                               _comparison_figures)
 
 
 def add_command(sub: argparse._SubParsersAction) -> None:

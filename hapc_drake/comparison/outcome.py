@@ -22,8 +22,8 @@ def comparison_tables(loaded: LoadedScenario,
 def write_comparison_files(out: Path, loaded: LoadedScenario, table: list[dict],
                            changes: list[dict] | None) -> None:
     """comparison.md, .csv, .json and comparison.png."""
+    from hapc_drake.comparison.plots import figure_comparison
     from hapc_drake.comparison.tables import write_comparison
-    from hapc_drake.results.plots import figure_comparison
 
     write_comparison(out, table, changes, loaded.scenario.name)
     figure_comparison(table, out / "comparison.png", comparison_title(loaded))

@@ -93,7 +93,7 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None,
     `animation`), marked INCOMPLETE until every file is written; returns its summary.
     `progress`, when given, is a queue receiving (variant, fraction done); `subject` replaces
     the scenario's; `overrides` set fields by dotted path (checked in the main process)."""
-    from hapc_drake.sim.run_folder import write_run_folder  # deferred: workers import what
+    from hapc_drake.run_folder import write_run_folder  # deferred: workers import what
     from hapc_drake.sim.simulate import simulate  # they use
 
     loaded = variant_scenario(overridden(load_scenario(scenario, subject), overrides or {}),

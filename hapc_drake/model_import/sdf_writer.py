@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hapc_drake.body.exo_h3 import H3_JOINT_RANGES_RAD, H3_TORQUE_LIMIT_NM
 from hapc_drake.model_import.leg import Leg, leg
 from hapc_drake.model_import.mass_properties import MassProperties
 from hapc_drake.model_import.osim_reader import SIDES, OsimModel
-from hapc_drake.rig.safety import H3_JOINT_RANGES_RAD, H3_TORQUE_LIMIT_NM
 
 MODEL_NAME = "leg_h3"
 # gait10dof18musc's sizes (m) that the display rods and the H3 links below were drawn for: the

@@ -2,8 +2,10 @@
 figures are replaced, never through a symbolic link out of DIR) or into a new folder."""
 
 import argparse
+import functools
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from hapc_drake.cli.common import (
@@ -16,6 +18,7 @@ from hapc_drake.cli.common import (
     read_claim,
     while_doing,
 )
+from hapc_drake.results.folder_kinds import FolderKind
 
 DRAW_ERRORS = (ValueError, KeyError, IndexError, TypeError)  # data a figure cannot take
 
@@ -28,8 +31,10 @@ def _check_apart(out: Path, folder: Path) -> None:
                          "figures are replaced in place)")
 
 
-def cmd_plot(args: argparse.Namespace) -> int:
-    """Find what the folder can draw, then draw it (into --out, or in place) and say what."""
+def cmd_plot(args: argparse.Namespace, folder_kinds: Sequence[FolderKind] = ()) -> int:
+    """Find what the folder can draw (a run's or a rig session's, else one of `folder_kinds`:
+    those the concerns above results declare), then draw it (into --out, or in place) and say
+    what."""
     from hapc_drake.results.replot import NotResultsFolderError, folder_figures
 
     folder: Path = args.folder
@@ -42,7 +47,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
                            "ended")
     try:
         with while_doing(f"hapc plot: reading {folder}"):
-            found = folder_figures(folder)
+            found = folder_figures(folder, folder_kinds)
     except NotResultsFolderError as err:
         raise CommandError(str(err)) from None
     if claim is not None:
@@ -93,8 +98,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_command(sub: argparse._SubParsersAction) -> None:
-    """Declare `hapc plot` on the `hapc` parser."""
+def add_command(sub: argparse._SubParsersAction, folder_kinds: Sequence[FolderKind] = ()) -> None:
+    """Declare `hapc plot` on the `hapc` parser; besides a run's and a rig session's folders it
+    redraws those of `folder_kinds` (declared by the concerns that write them: the command line
+    passes hapc compare's and hapc sweep's)."""
     plot = sub.add_parser(
         "plot", help="redraw a results folder's figures from its files",
         description="Redraw the figures of a results folder (hapc simulate, compare, sweep, or "
@@ -111,4 +118,4 @@ def add_command(sub: argparse._SubParsersAction) -> None:
                       help="if --out exists and is not empty, rename it aside and continue")
     plot.add_argument("--quiet", action="store_true",
                       help="do not list the figures drawn per folder (notes still show)")
-    plot.set_defaults(run=cmd_plot)
+    plot.set_defaults(run=functools.partial(cmd_plot, folder_kinds=tuple(folder_kinds)))

@@ -1,10 +1,11 @@
-"""Figures of a run and of a comparison, each readable without the README: the analogue of the
-paper's Fig. 3 (stiffness and assistance, error and γ, fatigue and stimulation over time, the
-behaviours named at their switch), the hip–knee path inside its bands, each joint's angle
-against its reference point with the error shaded, the controller's muscle model against the
-subject's, and the variants normalised to HAPC. Each `*_figure` builds a Figure from the data,
-each `figure_*` writes one. Within an axes no two series share colour and line style, and
-series equal throughout are drawn once under all their names."""
+"""Figures of a run, each readable without the README: the analogue of the paper's Fig. 3
+(stiffness and assistance, error and γ, fatigue and stimulation over time, the behaviours named
+at their switch), the hip–knee path inside its bands, each joint's angle against its reference
+point with the error shaded, and the controller's muscle model against the subject's; with the
+palette and helpers the comparison's and the sweep's figures share (comparison.plots,
+sweeping.plots). Each `*_figure` builds a Figure from the data, each `figure_*` writes one.
+Within an axes no two series share colour and line style, and series equal throughout are drawn
+once under all their names."""
 
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
@@ -21,14 +22,6 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.transforms import ScaledTranslation, blended_transform_factory  # noqa: E402
 
-from hapc_drake.comparison.tables import (  # noqa: E402
-    COSTS,
-    LABEL,
-    REFERENCE,
-    cost_sum,
-    summed_costs,
-    variant_costs,
-)
 from hapc_drake.config.scenario import LoadedScenario  # noqa: E402
 from hapc_drake.config.subject import channel_side  # noqa: E402
 from hapc_drake.config.typed_yaml import short  # noqa: E402
@@ -49,6 +42,7 @@ BLUE, VERMILLION, GREEN, PURPLE = "#0072b2", "#d55e00", "#009e73", "#cc79a7"
 ORANGE, SKY, YELLOW, BLACK = "#e69f00", "#56b4e9", "#f0e442", "#000000"
 JOINT_COLOURS = {"hip": BLUE, "knee": VERMILLION}
 SERIES_COLOURS = (GREEN, PURPLE, ORANGE, SKY, BLUE, VERMILLION, YELLOW, BLACK)
+VARIANT_COLOURS = (BLUE, ORANGE, GREEN, PURPLE, VERMILLION, SKY, YELLOW, BLACK)  # one per variant
 PHASE_STYLES = {"stance": "-", "swing": "--"}
 LEGEND_WIDTH = 30  # characters per line of a legend entry
 
@@ -503,74 +497,7 @@ def joints_figure(t: Ticks, labels: RunLabels, seconds: float = 6.0) -> Figure:
 
 
 
-# What comparison.png reads of each row of the comparison table.
-COMPARISON_KEYS = ("variant", "error_norm", "exo_norm", "stim_norm", "fatigue_norm", "sum_norm")
-VARIANT_COLOURS = (BLUE, ORANGE, GREEN, PURPLE, VERMILLION, SKY, YELLOW, BLACK)
-HATCHES = ("", "//", "..", "xx", "\\\\", "oo", "++", "--")
-
-
-def _cost_bars(ax, table: list[dict]) -> None:
-    """Grouped bars of each variant's normalised costs; "n/a" where it lacks the actuator,
-    "–" where the reference's value is 0 (nothing to normalise by)."""
-    width = 0.8 / len(table)
-    where = blended_transform_factory(ax.transData, ax.transAxes)
-    for i, row in enumerate(table):
-        x = np.arange(len(COSTS)) + (i - (len(table) - 1) / 2) * width
-        has = variant_costs(row["variant"])
-        shown = [k for k, c in enumerate(COSTS) if c in has and row[f"{c}_norm"] is not None]
-        bars = ax.bar(x[shown], [row[f"{COSTS[k]}_norm"] for k in shown], width * 0.95,
-                      color=VARIANT_COLOURS[i % len(VARIANT_COLOURS)],
-                      hatch=HATCHES[i % len(HATCHES)], edgecolor="white", label=row["variant"])
-        ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1)
-        for k, c in enumerate(COSTS):
-            if k not in shown:
-                ax.text(x[k], 0.02, "n/a" if c not in has else "–", transform=where,
-                        ha="center", va="bottom", rotation=90, fontsize=9, color="0.2")
-    ax.axhline(1.0, color="0.4", linewidth=0.8, linestyle="--")
-    ax.set_xticks(np.arange(len(COSTS)), [LABEL[c] for c in COSTS])
-    ax.set_ylabel(f"normalised to {REFERENCE} = 1 (dashed)")
-    ax.set_xlabel(wrapped("n/a: the variant has no such actuator (EPC no FES, so no stimulation "
-                          "or fatigue; FPC no exoskeleton), not a score of 0", 90), fontsize=8)
-    ax.legend(fontsize=8, loc="upper left")
-    ax.grid(axis="y", alpha=0.3)
-
-
-def _sum_bars(ax, table: list[dict]) -> None:
-    """Each variant's cost sum over what it has (named under its bar), with the reference's
-    sum over the same costs (1 each) as a black line across its bar."""
-    for i, row in enumerate(table):
-        total, _ = cost_sum(row, row["variant"])
-        bars = ax.bar([i], [total], 0.7, color=VARIANT_COLOURS[i % len(VARIANT_COLOURS)],
-                      hatch=HATCHES[i % len(HATCHES)], edgecolor="white")
-        ax.bar_label(bars, fmt="%.2f", fontsize=8, padding=2)
-        terms = len(summed_costs(row, row["variant"]))
-        ax.plot([i - 0.4, i + 0.4], [terms, terms], color=BLACK, linewidth=2.0,
-                label=f"{REFERENCE} over the same costs" if i == 0 else "_nolegend_")
-    ax.set_xticks(range(len(table)), [
-        f"{row['variant']}\n" + wrapped(" + ".join(summed_costs(row, row["variant"])), 14)
-        for row in table], fontsize=8)
-    ax.set_ylim(0.0, 1.2 * ax.get_ylim()[1])
-    ax.set_title(wrapped("cost sum over the costs each variant has (named below it)", 32),
-                 fontsize=10)
-    ax.legend(fontsize=8, loc="upper right")
-    ax.grid(axis="y", alpha=0.3)
-
-
-def comparison_figure(table: list[dict], title: str) -> Figure:
-    """Grouped bars of the normalised metrics per variant (HAPC = 1), as the paper's Fig. 4,
-    and each variant's cost sum over what it has beside HAPC's over the same (rows hold
-    COMPARISON_KEYS)."""
-    fig, (ax, ax_sum) = plt.subplots(1, 2, figsize=(13, 5.8), width_ratios=[4, 1.6],
-                                     layout="constrained")
-    _cost_bars(ax, table)
-    _sum_bars(ax_sum, table)
-    fig.suptitle(wrapped(title, title_width(fig)))
-    return fig
-
-
-def figure_comparison(table: list[dict], path: Path, title: str) -> None:
-    """comparison.png (see `comparison_figure`)."""
-    save(comparison_figure(table, title), path)
+VARIANT_COLOURS = (BLUE, ORANGE, GREEN, PURPLE, VERMILLION, SKY, YELLOW, BLACK)  # one per variant
 
 
 def fitness_figure(t: Ticks, labels: RunLabels) -> Figure:

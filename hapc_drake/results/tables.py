@@ -17,10 +17,10 @@ from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.config.subject import channel_group, channel_side
 from hapc_drake.ports import JOINT_NAMES, JOINTS_OF_LEG, LEGS, N_JOINTS, PHASES, joint_phase_entry
 from hapc_drake.results.opensim_files import write_opensim_files
-from hapc_drake.results.run_log import RunLog
 from hapc_drake.results.ticks import Ticks
 from hapc_drake.sim.fes_muscles import true_state_layout
 from hapc_drake.sim.human import HUMAN_STATE, Feedback
+from hapc_drake.sim.run_log import RunLog
 
 JOINT_KINDS = ("hip", "knee")
 

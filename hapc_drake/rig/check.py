@@ -12,12 +12,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hapc_drake import ceilings
+from hapc_drake.body.exo_h3 import H3_TORQUE_LIMIT_NM
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.rig.drivers.exo_h3 import FIRST_READING_TIMEOUT_S
 from hapc_drake.rig.lateness import LatenessPolicy, budgets_for
 from hapc_drake.rig.realtime import claim_realtime
 from hapc_drake.rig.runner import RunStats, TickStart, run_realtime
-from hapc_drake.rig.safety import H3_TORQUE_LIMIT_NM, RM3_LL_MAX_POINT_US
+from hapc_drake.rig.safety import RM3_LL_MAX_POINT_US
 from hapc_drake.rig.session import idle_controller
 from hapc_drake.rig.station import open_devices
 from hapc_drake.rig.tick_probe import TickProbe

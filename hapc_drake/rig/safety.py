@@ -14,9 +14,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hapc_drake.body.exo_h3 import H3_JOINT_RANGES_RAD, H3_TORQUE_LIMIT_NM
 from hapc_drake.ports import StationFault
 
 # --- Device facts (protocols.md) --------------------------------------------------------------
+# The H3's joint ranges and torque clamp are the exoskeleton's own facts (hapc_drake.body.exo_h3),
+# imported above, so H3_JOINT_RANGES_RAD and H3_TORQUE_LIMIT_NM are still names of this module.
 
 RM3_MAX_CURRENT_MA = 130.0
 """RehaMove3 current source limit, ±130 mA."""
@@ -24,14 +27,9 @@ RM3_MAX_PULSE_US = 16000.0
 """RehaMove3 pulse-width limit of the device as a whole (20–16000 µs)."""
 RM3_LL_MAX_POINT_US = 4095.0
 """Longest single point of a low-level (``Ll_channel_config``) pulse: a 12-bit duration."""
-H3_TORQUE_LIMIT_NM = 50.0
-"""Exo-H3 torque set-point clamp, ±50 N·m."""
-H3_JOINT_RANGES_RAD = np.deg2rad(
-    np.array([[-30.0, 105.0], [-5.0, 105.0], [-30.0, 105.0], [-5.0, 105.0]])
-)
-"""(lower, upper) range per joint in bus order right_hip, right_knee, left_hip, left_knee."""
 H3_RANGE_MARGIN_RAD = math.radians(5.0)
-"""Default band inside each range stop where only torque towards the inside passes."""
+"""Default band inside each range stop where only torque towards the inside passes: the rig's
+choice of how far from the H3's stops to start refusing torque outwards, not an H3 fact."""
 EXO_STALE_AFTER_S = 0.030
 """Exo reading age beyond which the data are stale (Technaid's driver: nothing for 30 ms)."""
 

@@ -15,6 +15,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from hapc_drake import ceilings
+from hapc_drake.body.exo_h3 import H3_TORQUE_LIMIT_NM
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.ports import StationFault
 from hapc_drake.rig.devices.exo_h3 import ExoH3Link
@@ -22,7 +23,7 @@ from hapc_drake.rig.devices.rehamove3 import RehaMove3
 from hapc_drake.rig.drivers.exo_h3 import ExoH3
 from hapc_drake.rig.drivers.rehamove3 import RehaMove3Stimulator
 from hapc_drake.rig.realtime import EMULATED_DEVICE_PRIORITY
-from hapc_drake.rig.safety import H3_TORQUE_LIMIT_NM, RM3_LL_MAX_POINT_US, ramp_factor
+from hapc_drake.rig.safety import RM3_LL_MAX_POINT_US, ramp_factor
 from hapc_drake.rig.supervisor import RigSupervisor
 from hapc_drake.rig.transports.byte_stream import SerialStream
 from hapc_drake.rig.transports.can_bus import open_bus

@@ -1,6 +1,7 @@
 """`hapc simulate SCENARIO`: simulate a scenario and write its results folder."""
 
 import argparse
+import functools
 import sys
 import time
 
@@ -33,21 +34,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"controller {s.controller.variant}, {loaded.total_cycles} human cycles, "
           f"channels: {', '.join(s.channels) or 'none'}")
 
-    from hapc_drake.sim.run_folder import write_run_folder
+    from hapc_drake.run_folder import write_run_folder
     from hapc_drake.sim.simulate import simulate
 
-    meshcat = None
+    live_view = None
     if args.meshcat:
-        from hapc_drake.animation.live import live_meshcat
+        from hapc_drake.animation.live import add_live_view, live_meshcat
 
         meshcat = live_meshcat()
         print(f"live view: {meshcat.web_url()} (open it in a browser; the run goes at real "
               "time)", flush=True)
+        live_view = functools.partial(add_live_view, loaded=loaded, meshcat=meshcat)
     print("building the diagram (the very first run also compiles the kernels, ~10 s)")
     try:
         log = simulate(loaded, duration_s=args.duration,
                        on_progress=None if args.quiet else progress_bar(sys.stderr),
-                       meshcat=meshcat)
+                       live_view=live_view)
     except Exception:  # an error, before anything is written: the folder is left as it was
         release_out(out)  # (Ctrl-C is no Exception: the folder stays marked unfinished)
         raise

@@ -7,7 +7,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
@@ -16,9 +15,9 @@ from hapc_drake.body.plant import apply_integrator
 from hapc_drake.config.scenario import LoadedScenario
 from hapc_drake.controller import connect_station, make_controller
 from hapc_drake.ports import JOINT_NAMES
-from hapc_drake.results.run_log import RunLog
 from hapc_drake.sim.errors import SimulationDivergedError
 from hapc_drake.sim.human import CYCLE, PHASE
+from hapc_drake.sim.run_log import RunLog
 from hapc_drake.sim.station import make_sim_station, start_on_intention
 
 LOGGED_CONTROLLER = ("tracking", "gait", "exo.telemetry", "fes.telemetry", "fes.fitness",
@@ -58,17 +57,21 @@ class Assembled:
     layout: dict[str, slice]  # each logged port's rows in the logger's vector
 
 
-def assemble(loaded: LoadedScenario, meshcat: Meshcat | None = None) -> Assembled:
+# Adds a live view to the diagram being built: (builder, station, controller) → None. The caller
+# who draws it (hapc simulate --meshcat: animation.live.add_live_view) hands it in, so the
+# simulation does not import the animation above it.
+LiveView = Callable[[DiagramBuilder, Diagram, Diagram], None]
+
+
+def assemble(loaded: LoadedScenario, live_view: LiveView | None = None) -> Assembled:
     """Station and controller wired by port name, with a 100 Hz logger on the telemetry (and,
-    with `meshcat`, the live view on it)."""
+    with `live_view`, the live view on it)."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_sim_station(loaded))
     controller = builder.AddNamedSystem("controller", make_controller(loaded))
     connect_station(builder, station, controller)
-    if meshcat is not None:
-        from hapc_drake.animation.live import add_live_view  # deferred: only for --meshcat
-
-        add_live_view(builder, station, controller, loaded, meshcat)
+    if live_view is not None:
+        live_view(builder, station, controller)
     period = 1.0 / loaded.scenario.controller.rate_hz
     ports = [system.GetOutputPort(name) for system, names in
              ((controller, LOGGED_CONTROLLER), (station, LOGGED_STATION)) for name in names]
@@ -100,18 +103,18 @@ def run_duration(loaded: LoadedScenario, schedule_duration: float,
 
 def simulate(loaded: LoadedScenario, duration_s: float | None = None,
              on_progress: ProgressCallback | None = None,
-             meshcat: Meshcat | None = None) -> RunLog:
+             live_view: LiveView | None = None) -> RunLog:
     """Run the scenario (see `run_duration`) and return the logs; wall_s has 'build'
-    (diagram and first tick: startup), 'simulate' and 'simulated' (s). With `meshcat`, drawn
-    live on it at real time (1 simulated second per second, so it can be watched)."""
+    (diagram and first tick: startup), 'simulate' and 'simulated' (s). With `live_view` (see
+    `assemble`), drawn live at real time (1 simulated second per second, so it can be watched)."""
     loaded.check_simulated_duration(duration_s)
     t0 = time.perf_counter()
-    parts = assemble(loaded, meshcat)
+    parts = assemble(loaded, live_view)
     human = parts.station.GetSubsystemByName("human")
     end = run_duration(loaded, human.schedule.duration, duration_s)
     simulator = Simulator(parts.diagram)
     apply_integrator(simulator, loaded.scenario.plant)
-    if meshcat is not None:  # after the integrator's config, which sets a rate of its own
+    if live_view is not None:  # after the integrator's config, which sets a rate of its own
         simulator.set_target_realtime_rate(1.0)
     context = simulator.get_mutable_context()
     start_on_intention(parts.station, context)

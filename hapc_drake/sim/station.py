@@ -15,6 +15,7 @@ from pydrake.systems.primitives import (
     TrajectorySource,
 )
 
+from hapc_drake.body.exo_h3 import H3_TORQUE_LIMIT_NM  # the H3 clamps its torque set-point
 from hapc_drake.body.joint_stops import make_joint_stops
 from hapc_drake.body.plant import (
     PELVIS_HEIGHT_M,
@@ -44,8 +45,6 @@ from hapc_drake.sim.human import Feedback, Human
 from hapc_drake.sim.human_behaviour import cycle_schedule, intent_table
 from hapc_drake.sim.muscle_geometry import subject_geometry, torque_tables
 from hapc_drake.sim.walking_schedule import ankle_trajectory, belt_speed
-
-H3_TORQUE_LIMIT_NM = 50.0  # the H3 clamps its torque set-point to ±50 N·m
 
 
 def make_sim_station(loaded: LoadedScenario) -> Diagram:

@@ -19,6 +19,7 @@ from hapc_drake.cli.common import (
     while_doing,
 )
 from hapc_drake.cli.numbers import number
+from hapc_drake.results.folder_kinds import FolderFigures, FolderKind
 
 
 class SweepProgress:
@@ -284,6 +285,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               "case's error.txt says why; rerun them with --resume)", file=sys.stderr)
         return 1
     return 0
+
+
+def _sweep_figures(folder: Path, where: Path) -> FolderFigures:
+    """A sweep folder's figures (sweeping.replot; deferred: matplotlib only to draw)."""
+    from hapc_drake.sweeping.replot import sweep_folder
+
+    return sweep_folder(folder, where)
+
+
+# What `hapc plot` redraws of this command's folder (the command line hands it to hapc plot).
+SWEEP_FOLDER = FolderKind(("cases.csv", "sweep.yaml"), "hapc sweep", _sweep_figures)
 
 
 def add_command(sub: argparse._SubParsersAction) -> None:

@@ -43,7 +43,7 @@ def run_case(case: str, loaded: LoadedScenario, keep: str | None = None,
         log = simulate(loaded)
         done = time.perf_counter()
         if keep is not None:
-            from hapc_drake.sim.run_folder import write_run_folder
+            from hapc_drake.run_folder import write_run_folder
 
             out = Path(keep)
             out.mkdir(parents=True, exist_ok=False)

@@ -9,10 +9,11 @@ import time
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from hapc_drake.body.exo_h3 import H3_JOINT_RANGES_RAD
 from hapc_drake.ports import N_JOINTS
 from hapc_drake.rig.devices.exo_h3 import ExoH3Link
 from hapc_drake.rig.drivers.timing import ACT_DELAY_S, sense_offset
-from hapc_drake.rig.safety import H3_JOINT_RANGES_RAD, NON_FINITE, TRANSPORT_ERROR, safe_torques
+from hapc_drake.rig.safety import NON_FINITE, TRANSPORT_ERROR, safe_torques
 from hapc_drake.rig.supervisor import RigSupervisor
 
 FIRST_READING_TIMEOUT_S = 1.0  # the exoskeleton must report within this long of the start

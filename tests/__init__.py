@@ -1,0 +1,1 @@
+"""The tests, laid out like the package: tests/<concern>/ tests hapc_drake/<concern>/."""

@@ -1,0 +1,1 @@
+"""Tests of the Python API (hapc_drake.api: `run`, `compare`, `sweep`)."""
