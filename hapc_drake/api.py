@@ -195,15 +195,13 @@ class Comparison:
               force: bool = False) -> Path:
         """Write the folder `hapc compare` writes (a folder per variant, the comparison files);
         returns it."""
-        from hapc_drake.cli.common import claim_out, mark_complete
+        from hapc_drake.cli.common import mark_complete
         from hapc_drake.comparison.outcome import write_comparison_files
-        from hapc_drake.run_folder import write_run_folder
+        from hapc_drake.comparison.runner import write_variant_folder
 
         out = _claim(folder, force, "hapc_drake.compare(...).write")
         for variant, r in self.runs.items():
-            sub = claim_out(out / variant, variant, False, f"hapc compare (variant {variant})")
-            write_run_folder(sub, r.loaded, r.log, animation)
-            mark_complete(sub)
+            write_variant_folder(out / variant, variant, r.loaded, r.log, animation)
         write_comparison_files(out, self.loaded, *self._tables)
         mark_complete(out)
         return out

@@ -93,8 +93,7 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None,
     `animation`), marked INCOMPLETE until every file is written; returns its summary.
     `progress`, when given, is a queue receiving (variant, fraction done); `subject` replaces
     the scenario's; `overrides` set fields by dotted path (checked in the main process)."""
-    from hapc_drake.run_folder import write_run_folder  # deferred: workers import what
-    from hapc_drake.sim.simulate import simulate  # they use
+    from hapc_drake.sim.simulate import simulate  # deferred: workers import what they use
 
     loaded = variant_scenario(overridden(load_scenario(scenario, subject), overrides or {}),
                               variant)
@@ -106,10 +105,20 @@ def run_variant(scenario: str, variant: str, out: Path, progress=None,
     log = simulate(loaded, on_progress=lambda f, e: report(SIMULATION_SHARE * f))
     if out.exists():
         raise FileExistsError(f"{out}: exists; a variant's folder must be new")
+    summary = write_variant_folder(out, variant, loaded, log, animation)
+    report(1.0)
+    return summary
+
+
+def write_variant_folder(out: Path, variant: str, loaded: LoadedScenario, log,
+                         animation: bool) -> dict:
+    """A variant's results folder, claimed (INCOMPLETE) until every file is written; returns
+    its summary."""
+    from hapc_drake.run_folder import write_run_folder
+
     claim_out(out, variant, False, f"hapc compare (variant {variant})")
     summary = write_run_folder(out, loaded, log, animation).summary
     mark_complete(out)
-    report(1.0)
     return summary
 
 

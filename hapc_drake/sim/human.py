@@ -83,10 +83,21 @@ class Human(LeafSystem):
         sched = self._schedule
         b = int(sched.behaviour[cycle])
         omega = 1.0 / sched.period[cycle]
-        q, dq, dev, G, H, _, _ = self._tables[b].sample(phase)
-        q = q + (sched.amplitude[cycle] - 1.0) * dev
+        _, dq, _, G, H, _, _ = self._tables[b].sample(phase)
         ff = self._behaviours[b].feedforward_scale * (G + omega * omega * H)
-        return q, dq * omega, ff
+        return self.intended_q(np.array([phase]), np.array([cycle]))[0], dq * omega, ff
+
+    def intended_q(self, phase: np.ndarray, cycle: np.ndarray) -> np.ndarray:
+        """Intended q (rad, a row per entry) at each phase φ of its cycle: the behaviour's
+        table, its deviation scaled by the cycle's amplitude."""
+        sched = self._schedule
+        behaviour = sched.behaviour[cycle]
+        q = np.empty((len(phase), N_JOINTS))
+        for b, table in enumerate(self._tables):
+            rows = behaviour == b
+            table_q, _, dev, *_ = table.sample(phase[rows])
+            q[rows] = table_q + (sched.amplitude[cycle[rows]] - 1.0)[:, None] * dev
+        return q
 
     def _update(self, context, discrete_state) -> None:
         # discrete_state starts as a copy of the current state: update it in place.

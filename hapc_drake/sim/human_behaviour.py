@@ -112,13 +112,13 @@ class IntentTable:
         packed = np.hstack([getattr(self, part) for part in INTENT_ROW.parts])
         return np.ascontiguousarray(np.vstack([packed, packed[:1]]))
 
-    def sample(self, phase: float) -> tuple[np.ndarray, ...]:
+    def sample(self, phase: float | np.ndarray) -> tuple[np.ndarray, ...]:
         """Linear interpolation of (q, dq, deviation, G, H, extension, flexion) at a phase in
-        [0, 1)."""
-        x = (phase % 1.0) * GRID
-        i = int(x)
-        row = self.packed[i] + (x - i) * (self.packed[i + 1] - self.packed[i])
-        return tuple(row[part] for part in INTENT_ROW.parts.values())
+        [0, 1), or at each of an array of phases (each part then has a row per phase)."""
+        x = (np.asarray(phase) % 1.0) * GRID
+        i = x.astype(int)
+        row = self.packed[i] + (x - i)[..., None] * (self.packed[i + 1] - self.packed[i])
+        return tuple(row[..., part] for part in INTENT_ROW.parts.values())
 
 
 def intent_table(path: ReferencePath, behaviour: Behaviour, subject: Subject,

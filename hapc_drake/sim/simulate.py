@@ -43,7 +43,7 @@ def intended_angles(human, states: np.ndarray) -> np.ndarray:
     trajectory at the phase and cycle of the state before the tick (a logged row is the state
     after it)."""
     before = np.vstack([states[:1], states[:-1]])
-    return np.array([human.intention(row[PHASE], int(row[CYCLE]))[0] for row in before])
+    return human.intended_q(before[:, PHASE], before[:, CYCLE].astype(int))
 
 
 @dataclass
